@@ -1,0 +1,292 @@
+"""The general 2-DoF state-space controller with observer-based anti-windup (2.20)-(2.25).
+
+The controller is ``(F, Gr, Gy, H, Jr, Jy)``::
+
+    xc' = F xc + Gr r - Gy y + M (u_hat - u)                    (2.20), (2.22)
+        = (F - M H) xc + (Gr - M Jr) r - (Gy - M Jy) y + M u_hat (2.23)
+    u   = H xc + Jr r - Jy y                                     (2.21), (2.24)
+    u_hat = sat(u)                                               (2.25)
+
+``M = 0`` is the controller without anti-windup. A continuous-time design (the thesis's AWBT
+designs are) is discretized at the run's sample time: the state equation of the AWBT system
+(2.23), with inputs ``(r, y, u_hat)`` held over each sample, by zero-order hold (default, exact
+for held inputs) or by the bilinear (Tustin) map of its ``(A, B)``; the output equation (2.24)
+is kept as it is, so ``u`` depends on the applied input only through the state.
+The observer-based scheme (2.19) is the special case of an observer plus state feedback,
+built by :func:`observer_controller`.
+
+Examples
+--------
+>>> import numpy as np
+>>> from constrained_control.awbt.statespace import TwoDofController, StateSpaceController
+>>> pi = TwoDofController(F=[[0.0]], Gr=[[1.0]], Gy=[[1.0]], H=[[0.5]], Jr=[[2.0]], Jy=[[2.0]])
+>>> ctrl = StateSpaceController(pi, anti_windup=[[0.25]], sample_time=0.01)
+>>> ctrl.output(ctrl.initial_state([1.0], [0.0]), [1.0], [0.0])
+array([2.])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from constrained_control.core.errors import DimensionError, InvalidArgumentError, TimebaseError
+from constrained_control.core.timebase import Continuous, Discrete, Timebase, check_timebase
+from constrained_control.core.validation import FloatArray, as_matrix, as_positive
+from constrained_control.lti.linear_law import LinearLaw, LinearLawController
+from constrained_control.lti.statespace import StateSpace, as_statespace, discretize
+
+
+@dataclass(frozen=True, eq=False)
+class TwoDofController:
+    """The 2-DoF linear controller ``(F, Gr, Gy, H, Jr, Jy)`` of (2.20)-(2.21).
+
+    Parameters
+    ----------
+    F : array_like, shape (nc, nc)
+    Gr : array_like, shape (nc, n_r)
+    Gy : array_like, shape (nc, n_y)
+    H : array_like, shape (n_u, nc)
+    Jr : array_like, shape (n_u, n_r)
+    Jy : array_like, shape (n_u, n_y)
+    timebase : Continuous or Discrete
+        Time domain of the design. Default continuous.
+
+    Examples
+    --------
+    >>> c = TwoDofController([[0.0]], [[1.0]], [[1.0]], [[1.0]], [[2.0]], [[2.0]])
+    >>> c.n_states, c.input_size
+    (1, 1)
+    """
+
+    F: Any
+    Gr: Any
+    Gy: Any
+    H: Any
+    Jr: Any
+    Jy: Any
+    timebase: Timebase = Continuous()
+
+    def __post_init__(self) -> None:
+        F = as_matrix(self.F, "F")
+        nc = F.shape[0]
+        if F.shape != (nc, nc):
+            raise DimensionError("F", "(nc, nc)", F.shape)
+        H = as_matrix(self.H, "H", None, nc)
+        nu = H.shape[0]
+        Jr = as_matrix(self.Jr, "Jr", nu, None)
+        Jy = as_matrix(self.Jy, "Jy", nu, None)
+        Gr = as_matrix(self.Gr, "Gr", nc, Jr.shape[1]) if nc else np.zeros((0, Jr.shape[1]))
+        Gy = as_matrix(self.Gy, "Gy", nc, Jy.shape[1]) if nc else np.zeros((0, Jy.shape[1]))
+        for name, value in (("F", F), ("Gr", Gr), ("Gy", Gy), ("H", H), ("Jr", Jr), ("Jy", Jy)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "timebase", check_timebase(self.timebase))
+
+    @property
+    def n_states(self) -> int:
+        """Controller order ``nc``."""
+        return int(self.F.shape[0])
+
+    @property
+    def input_size(self) -> int:
+        """Number of plant inputs ``u``."""
+        return int(self.H.shape[0])
+
+    @property
+    def reference_size(self) -> int:
+        """Length of ``r``."""
+        return int(self.Jr.shape[1])
+
+    @property
+    def measurement_size(self) -> int:
+        """Length of ``y``."""
+        return int(self.Jy.shape[1])
+
+    def check_gain(self, M: Any) -> FloatArray:
+        """Return ``M`` as an ``(nc, n_u)`` array (``None`` is zero: no anti-windup)."""
+        if M is None:
+            return np.zeros((self.n_states, self.input_size))
+        return as_matrix(M, "M", self.n_states, self.input_size)
+
+    def anti_windup_matrix(self, M: Any) -> FloatArray:
+        """``F - M H``, the controller dynamics while saturated (2.23), (2.189)."""
+        return self.F - self.check_gain(M) @ self.H
+
+    def closed_loop(self, plant: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Unconstrained closed loop with a plant ``(A, B, C)``: ``(Acl, Bcl, Ccl)``.
+
+        The state is ``z = (x, xc)`` as in (2.32)-(2.35) (D of the plant must be zero)::
+
+            Acl = [[A - B Jy C, B H], [-Gy C, F]],  Bcl = [[B Jr], [Gr]],  Ccl = [C, 0]
+
+        Parameters
+        ----------
+        plant : StateSpace or python-control system
+            Plant with the same timebase as the controller.
+        """
+        sys = as_statespace(plant)
+        if type(sys.timebase) is not type(self.timebase):
+            raise TimebaseError("plant", f"the controller's timebase {self.timebase}", sys.timebase)
+        if np.any(sys.D != 0):
+            raise InvalidArgumentError("plant", "a strictly proper plant (D = 0)")
+        A, B, C = sys.A, sys.B, sys.C
+        if B.shape[1] != self.input_size or C.shape[0] != self.measurement_size:
+            raise DimensionError(
+                "plant", f"{self.input_size} inputs and {self.measurement_size} outputs",
+                (B.shape[1], C.shape[0]),
+            )
+        Acl = np.block([[A - B @ self.Jy @ C, B @ self.H], [-self.Gy @ C, self.F]])
+        Bcl = np.vstack([B @ self.Jr, self.Gr])
+        Ccl = np.hstack([C, np.zeros((C.shape[0], self.n_states))])
+        return Acl, Bcl, Ccl
+
+    def law(self, M: Any = None, sample_time: float | None = None, method: str = "zoh") -> LinearLaw:
+        """The discrete :class:`LinearLaw` of the controller with anti-windup gain ``M``.
+
+        Parameters
+        ----------
+        M : array_like, optional
+            Anti-windup gain, shape ``(nc, n_u)``. ``None``: no anti-windup.
+        sample_time : float, optional
+            Required for a continuous design: the sample time to discretize at.
+        method : {"zoh", "tustin"}
+            Discretization of a continuous design.
+        """
+        gain = self.check_gain(M)
+        F_M = self.F - gain @ self.H                                   # (2.23)
+        inputs = np.hstack([self.Gr - gain @ self.Jr, -(self.Gy - gain @ self.Jy), gain])
+        nr, ny = self.reference_size, self.measurement_size
+        if isinstance(self.timebase, Discrete):
+            if sample_time is not None and not np.isclose(sample_time, self.timebase.sample_time):
+                raise TimebaseError(
+                    "sample_time", f"the design's sample time {self.timebase.sample_time}", sample_time
+                )
+            Phi, Gamma = F_M, inputs
+        else:
+            if sample_time is None:
+                raise InvalidArgumentError(
+                    "sample_time", "a sample time to discretize the continuous design at"
+                )
+            if self.n_states:
+                system = StateSpace(F_M, inputs, np.eye(self.n_states), None, Continuous())
+                discrete = discretize(system, sample_time, method)
+                Phi, Gamma = discrete.A, discrete.B
+            else:
+                Phi, Gamma = F_M, inputs
+        return LinearLaw(
+            Phi, Gamma[:, :nr], Gamma[:, nr:nr + ny], Gamma[:, nr + ny:], self.H, self.Jr, -self.Jy
+        )
+
+
+class StateSpaceController(LinearLawController):
+    """The 2-DoF controller with observer-based anti-windup, under the controller contract.
+
+    Parameters
+    ----------
+    controller : TwoDofController
+        The linear design.
+    anti_windup : array_like, optional
+        The gain ``M`` of (2.22), shape ``(nc, n_u)``; ``None`` means no anti-windup. Use the
+        design functions of :mod:`constrained_control.awbt.design` to choose it.
+    sample_time : float
+        Sample time of the run, seconds (the design's own for a discrete design).
+    method : {"zoh", "tustin"}
+        How a continuous design is discretized.
+
+    Examples
+    --------
+    >>> pi = TwoDofController([[0.0]], [[1.0]], [[1.0]], [[0.5]], [[2.0]], [[2.0]])
+    >>> ctrl = StateSpaceController(pi, sample_time=0.1)
+    >>> s = ctrl.initial_state([0.0], [0.0], u0=[1.0])
+    >>> ctrl.output(s, [0.0], [0.0])
+    array([1.])
+    """
+
+    def __init__(
+        self,
+        controller: TwoDofController,
+        anti_windup: Any = None,
+        sample_time: float | None = None,
+        method: str = "zoh",
+    ) -> None:
+        if not isinstance(controller, TwoDofController):
+            from constrained_control.core.errors import ArgumentTypeError
+
+            raise ArgumentTypeError("controller", "a TwoDofController", controller)
+        if sample_time is None:
+            if not isinstance(controller.timebase, Discrete):
+                raise InvalidArgumentError("sample_time", "a sample time for a continuous design")
+            sample_time = controller.timebase.sample_time
+        self.design = controller
+        self.M = controller.check_gain(anti_windup)
+        self.method = method
+        super().__init__(controller.law(self.M, as_positive(sample_time, "sample_time"), method),
+                         sample_time)
+
+    def info(self, state: Any) -> dict[str, Any]:
+        return {"controller_state": np.array(state, copy=True)}
+
+
+def observer_controller(
+    plant: Any, feedback_gain: Any, observer_gain: Any, reference_gain: Any = None
+) -> TwoDofController:
+    """Observer plus state feedback (2.19) as a :class:`TwoDofController`.
+
+    ``x_hat' = A x_hat + B u_hat + K (y - C x_hat)``, ``u = -L x_hat + Nr r``. Feeding the
+    applied input ``u_hat`` to the observer is the anti-windup: it equals the 2-DoF form with
+    ``M = B`` (use ``anti_windup=observer_anti_windup_gain(plant)``).
+
+    Parameters
+    ----------
+    plant : StateSpace or python-control system
+        Plant ``(A, B, C)``.
+    feedback_gain : array_like
+        ``L``, shape ``(m, n)``.
+    observer_gain : array_like
+        ``K``, shape ``(n, p)``.
+    reference_gain : array_like, optional
+        ``Nr``, shape ``(m, n_r)``; default zero with ``n_r = p``.
+
+    Returns
+    -------
+    TwoDofController
+        ``F = A - K C - B L``, ``Gr = B Nr``, ``Gy = -K``, ``H = -L``, ``Jr = Nr``, ``Jy = 0``.
+
+    Examples
+    --------
+    >>> c = observer_controller(([[0.0]], [[1.0]], [[1.0]]), [[1.0]], [[2.0]])
+    >>> c.F
+    array([[-3.]])
+    """
+    sys = as_statespace(plant)
+    A, B, C = sys.A, sys.B, sys.C
+    L = as_matrix(feedback_gain, "feedback_gain", B.shape[1], A.shape[0])
+    K = as_matrix(observer_gain, "observer_gain", A.shape[0], C.shape[0])
+    Nr = (
+        np.zeros((B.shape[1], C.shape[0]))
+        if reference_gain is None
+        else as_matrix(reference_gain, "reference_gain", B.shape[1], None)
+    )
+    return TwoDofController(
+        F=A - K @ C - B @ L,
+        Gr=B @ Nr,
+        Gy=-K,
+        H=-L,
+        Jr=Nr,
+        Jy=np.zeros((B.shape[1], C.shape[0])),
+        timebase=sys.timebase,
+    )
+
+
+def observer_anti_windup_gain(plant: Any) -> FloatArray:
+    """``M = B``: the gain that makes :func:`observer_controller` feed ``u_hat`` to its observer.
+
+    Examples
+    --------
+    >>> observer_anti_windup_gain(([[0.0]], [[1.0]], [[1.0]]))
+    array([[1.]])
+    """
+    return np.array(as_statespace(plant).B, dtype=float)

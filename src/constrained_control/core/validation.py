@@ -1,0 +1,140 @@
+"""Helpers that turn user input into checked float arrays.
+
+Examples
+--------
+>>> from constrained_control.core.validation import as_matrix
+>>> as_matrix([[1, 2]], "C").shape
+(1, 2)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from constrained_control.core.errors import ArgumentTypeError, DimensionError, NonFiniteError
+
+FloatArray = NDArray[np.float64]
+
+
+def _as_float(value: Any, name: str) -> FloatArray:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError(name, "an array of real numbers", value) from exc
+    return array
+
+
+def as_vector(
+    value: Any, name: str, size: int | None = None, *, finite: bool = True
+) -> FloatArray:
+    """Return ``value`` as a 1-D float array, checking its length.
+
+    Parameters
+    ----------
+    value : array_like
+        A scalar (read as a vector of length 1, or broadcast to ``size``) or a 1-D sequence.
+    name : str
+        Argument name used in error messages.
+    size : int, optional
+        Required length. A scalar is broadcast to it.
+    finite : bool
+        Reject NaN and infinity.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(size,)``.
+
+    Examples
+    --------
+    >>> as_vector(2.0, "u", 3)
+    array([2., 2., 2.])
+    """
+    array = _as_float(value, name)
+    if array.ndim == 0:
+        array = np.full(1 if size is None else size, float(array))
+    if array.ndim != 1:
+        raise DimensionError(name, f"({size if size is not None else 'n'},)", array.shape)
+    if size is not None and array.shape[0] != size:
+        raise DimensionError(name, f"({size},)", array.shape)
+    if finite and not np.all(np.isfinite(array)):
+        raise NonFiniteError(name)
+    return array
+
+
+def as_matrix(
+    value: Any,
+    name: str,
+    rows: int | None = None,
+    cols: int | None = None,
+    *,
+    finite: bool = True,
+) -> FloatArray:
+    """Return ``value`` as a 2-D float array of the given shape.
+
+    A scalar becomes ``(1, 1)``; a 1-D array of length n becomes ``(1, n)`` when ``rows`` is 1
+    or unspecified, and ``(n, 1)`` when ``cols`` is 1.
+
+    Parameters
+    ----------
+    value : array_like
+        The matrix.
+    name : str
+        Argument name used in error messages.
+    rows, cols : int, optional
+        Required number of rows and columns.
+    finite : bool
+        Reject NaN and infinity.
+
+    Returns
+    -------
+    numpy.ndarray
+        Two-dimensional array.
+
+    Examples
+    --------
+    >>> as_matrix([1.0, 2.0], "B", cols=1).shape
+    (2, 1)
+    """
+    array = _as_float(value, name)
+    if array.ndim == 0:
+        array = array.reshape(1, 1)
+    elif array.ndim == 1:
+        if cols == 1 and rows != 1:
+            array = array.reshape(-1, 1)
+        else:
+            array = array.reshape(1, -1)
+    if array.ndim != 2:
+        raise DimensionError(name, f"({rows or 'n'}, {cols or 'm'})", array.shape)
+    if (rows is not None and array.shape[0] != rows) or (
+        cols is not None and array.shape[1] != cols
+    ):
+        expected = f"({rows if rows is not None else 'any'}, {cols if cols is not None else 'any'})"
+        raise DimensionError(name, expected, array.shape)
+    if finite and not np.all(np.isfinite(array)):
+        raise NonFiniteError(name)
+    return array
+
+
+def as_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a positive finite float.
+
+    Examples
+    --------
+    >>> as_positive(0.5, "sample_time")
+    0.5
+    """
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError(name, "a real number", value) from exc
+    if not np.isfinite(number) or number < 0 or (number == 0 and not allow_zero):
+        from constrained_control.core.errors import InvalidArgumentError
+
+        raise InvalidArgumentError(
+            name, "a finite number >= 0" if allow_zero else "a finite number > 0", value
+        )
+    return number
