@@ -135,7 +135,8 @@ class TwoDofController:
         A, B, C = sys.A, sys.B, sys.C
         if B.shape[1] != self.input_size or C.shape[0] != self.measurement_size:
             raise DimensionError(
-                "plant", f"{self.input_size} inputs and {self.measurement_size} outputs",
+                "plant",
+                f"{self.input_size} inputs and {self.measurement_size} outputs",
                 (B.shape[1], C.shape[0]),
             )
         Acl = np.block([[A - B @ self.Jy @ C, B @ self.H], [-self.Gy @ C, self.F]])
@@ -143,7 +144,9 @@ class TwoDofController:
         Ccl = np.hstack([C, np.zeros((C.shape[0], self.n_states))])
         return Acl, Bcl, Ccl
 
-    def law(self, M: Any = None, sample_time: float | None = None, method: str = "zoh") -> LinearLaw:
+    def law(
+        self, M: Any = None, sample_time: float | None = None, method: str = "zoh"
+    ) -> LinearLaw:
         """The discrete :class:`LinearLaw` of the controller with anti-windup gain ``M``.
 
         Parameters
@@ -156,13 +159,15 @@ class TwoDofController:
             Discretization of a continuous design.
         """
         gain = self.check_gain(M)
-        F_M = self.F - gain @ self.H                                   # (2.23)
+        F_M = self.F - gain @ self.H  # (2.23)
         inputs = np.hstack([self.Gr - gain @ self.Jr, -(self.Gy - gain @ self.Jy), gain])
         nr, ny = self.reference_size, self.measurement_size
         if isinstance(self.timebase, Discrete):
             if sample_time is not None and not np.isclose(sample_time, self.timebase.sample_time):
                 raise TimebaseError(
-                    "sample_time", f"the design's sample time {self.timebase.sample_time}", sample_time
+                    "sample_time",
+                    f"the design's sample time {self.timebase.sample_time}",
+                    sample_time,
                 )
             Phi, Gamma = F_M, inputs
         else:
@@ -177,7 +182,13 @@ class TwoDofController:
             else:
                 Phi, Gamma = F_M, inputs
         return LinearLaw(
-            Phi, Gamma[:, :nr], Gamma[:, nr:nr + ny], Gamma[:, nr + ny:], self.H, self.Jr, -self.Jy
+            Phi,
+            Gamma[:, :nr],
+            Gamma[:, nr : nr + ny],
+            Gamma[:, nr + ny :],
+            self.H,
+            self.Jr,
+            -self.Jy,
         )
 
 
@@ -223,8 +234,9 @@ class StateSpaceController(LinearLawController):
         self.design = controller
         self.M = controller.check_gain(anti_windup)
         self.method = method
-        super().__init__(controller.law(self.M, as_positive(sample_time, "sample_time"), method),
-                         sample_time)
+        super().__init__(
+            controller.law(self.M, as_positive(sample_time, "sample_time"), method), sample_time
+        )
 
     def info(self, state: Any) -> dict[str, Any]:
         return {"controller_state": np.array(state, copy=True)}

@@ -31,6 +31,34 @@ from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
 
 
+def nonempty_interval(
+    lower: FloatArray, upper: FloatArray, u_prev: FloatArray, u_min: FloatArray, u_max: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Repair a magnitude-and-rate interval that is empty because ``u_prev`` is off limits.
+
+    When the previous input lies outside the magnitude limits (a manual override, a bumpless
+    start), ``[max(u_min, u_prev + dr_min), min(u_max, u_prev + dr_max)]`` can be empty; the
+    input then moves toward the limits as fast as the rate allows. Works elementwise on arrays
+    of any shape (the batch simulator uses it on ``(runs, n_u)`` arrays).
+
+    Examples
+    --------
+    >>> lo, hi = nonempty_interval(np.array([1.5]), np.array([1.0]), np.array([2.0]),
+    ...                            np.array([0.0]), np.array([1.0]))
+    >>> lo, hi
+    (array([1.]), array([1.]))
+    """
+    empty = lower > upper
+    if not np.any(empty):
+        return lower, upper
+    lower = np.where(empty & (u_prev > u_max), upper, lower)
+    upper = np.where(empty & (u_prev < u_min), lower, upper)
+    fix = lower > upper
+    lower = np.where(fix, np.minimum(lower, upper), lower)
+    upper = np.where(fix, lower, upper)
+    return lower, upper
+
+
 def _limit_vector(value: Any, name: str, size: int, default: float) -> FloatArray:
     if value is None:
         return np.full(size, default)
@@ -81,7 +109,9 @@ class Actuator:
         if np.any(np.isnan(lower)) or np.any(np.isnan(upper)):
             raise InvalidArgumentError("lower/upper", "numbers, not NaN")
         if np.any(lower > upper):
-            raise InvalidArgumentError("lower", f"lower <= upper elementwise (upper={upper})", lower)
+            raise InvalidArgumentError(
+                "lower", f"lower <= upper elementwise (upper={upper})", lower
+            )
         rate_lower_in, rate_upper_in = self.rate_lower, self.rate_upper
         if rate_lower_in is None and rate_upper_in is not None:
             rate_lower_in = -np.asarray(rate_upper_in, dtype=float)
@@ -93,7 +123,8 @@ class Actuator:
             raise InvalidArgumentError("rate_lower/rate_upper", "numbers, not NaN")
         if np.any(rate_lower > 0) or np.any(rate_upper < 0):
             raise InvalidArgumentError(
-                "rate_lower/rate_upper", "rate_lower <= 0 <= rate_upper (zero rate must be feasible)"
+                "rate_lower/rate_upper",
+                "rate_lower <= 0 <= rate_upper (zero rate must be feasible)",
             )
         object.__setattr__(self, "size", int(size))
         for name, value in (
@@ -184,16 +215,7 @@ class Actuator:
         step = as_positive(dt, "dt")
         lower = np.maximum(self.u_min, prev + self.du_min * step)
         upper = np.minimum(self.u_max, prev + self.du_max * step)
-        # u_prev outside the magnitude limits (e.g. a manual override): keep the set non-empty,
-        # moving toward the limits as fast as the rate allows.
-        empty = lower > upper
-        if np.any(empty):
-            lower = np.where(empty & (prev > self.u_max), upper, lower)
-            upper = np.where(empty & (prev < self.u_min), lower, upper)
-            fix = lower > upper
-            lower = np.where(fix, np.minimum(lower, upper), lower)
-            upper = np.where(fix, lower, upper)
-        return lower, upper
+        return nonempty_interval(lower, upper, prev, self.u_min, self.u_max)
 
     def apply(self, u_cmd: Any, u_prev: Any = None, dt: float = 1.0) -> FloatArray:
         """Apply magnitude (1.2) and rate (1.3) saturation to a command.

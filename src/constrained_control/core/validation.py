@@ -27,9 +27,7 @@ def _as_float(value: Any, name: str) -> FloatArray:
     return array
 
 
-def as_vector(
-    value: Any, name: str, size: int | None = None, *, finite: bool = True
-) -> FloatArray:
+def as_vector(value: Any, name: str, size: int | None = None, *, finite: bool = True) -> FloatArray:
     """Return ``value`` as a 1-D float array, checking its length.
 
     Parameters

@@ -61,8 +61,10 @@ class StateSpace:
             raise DimensionError("A", "(n, n)", A.shape)
         B = as_matrix(self.B, "B", n, None) if n else np.zeros((0, np.shape(self.B)[-1]))
         C = as_matrix(self.C, "C", None, n)
-        D = np.zeros((C.shape[0], B.shape[1])) if self.D is None else as_matrix(
-            self.D, "D", C.shape[0], B.shape[1]
+        D = (
+            np.zeros((C.shape[0], B.shape[1]))
+            if self.D is None
+            else as_matrix(self.D, "D", C.shape[0], B.shape[1])
         )
         for name, value in (("A", A), ("B", B), ("C", C), ("D", D)):
             value.setflags(write=False)

@@ -150,9 +150,7 @@ class StudyResult:
         }
 
     @classmethod
-    def from_reference(
-        cls, name: str, ours: dict[str, float | str], **kwargs: Any
-    ) -> StudyResult:
+    def from_reference(cls, name: str, ours: dict[str, float | str], **kwargs: Any) -> StudyResult:
         """Build a result by pairing ``ours`` with the thesis values of ``reference/<name>.json``.
 
         Every reference quantity must be present in ``ours``: a missing one is an error, so no
@@ -161,7 +159,9 @@ class StudyResult:
         reference = load_reference(name)
         missing = [c["quantity"] for c in reference["checks"] if c["quantity"] not in ours]
         if missing:
-            raise InvalidArgumentError("ours", f"a value for every reference quantity of {name}", missing)
+            raise InvalidArgumentError(
+                "ours", f"a value for every reference quantity of {name}", missing
+            )
         checks = [
             Check(
                 quantity=c["quantity"],

@@ -31,16 +31,30 @@ class StudyInfo:
 
 
 _ENTRIES = [
-    StudyInfo("pi_unstable", "PI control of an unstable plant with saturation (Fig 1.1)", "1.1",
-              "constrained_control.studies.pi_unstable"),
-    StudyInfo("single_integrator_pi", "PI design for a single integrator, t_max (2.178)", "2.6.1",
-              "constrained_control.studies.single_integrator_pi"),
-    StudyInfo("double_tank_pid", "Double tank, 2-DoF PID with observer-based AWBT "
-              "(Figs 2.21-2.24, Tables 2.6-2.8)", "2.6.2",
-              "constrained_control.studies.double_tank_pid"),
-    StudyInfo("double_tank_pole_placement", "Double tank, pole placement with AWBT "
-              "(Figs 2.25-2.26, Table 2.9)", "2.6.2",
-              "constrained_control.studies.double_tank_pole_placement"),
+    StudyInfo(
+        "pi_unstable",
+        "PI control of an unstable plant with saturation (Fig 1.1)",
+        "1.1",
+        "constrained_control.studies.pi_unstable",
+    ),
+    StudyInfo(
+        "single_integrator_pi",
+        "PI design for a single integrator, t_max (2.178)",
+        "2.6.1",
+        "constrained_control.studies.single_integrator_pi",
+    ),
+    StudyInfo(
+        "double_tank_pid",
+        "Double tank, 2-DoF PID with observer-based AWBT (Figs 2.21-2.24, Tables 2.6-2.8)",
+        "2.6.2",
+        "constrained_control.studies.double_tank_pid",
+    ),
+    StudyInfo(
+        "double_tank_pole_placement",
+        "Double tank, pole placement with AWBT (Figs 2.25-2.26, Table 2.9)",
+        "2.6.2",
+        "constrained_control.studies.double_tank_pole_placement",
+    ),
 ]
 
 STUDIES: dict[str, StudyInfo] = {entry.name: entry for entry in _ENTRIES}
