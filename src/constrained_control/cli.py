@@ -1,0 +1,279 @@
+"""The ``constrained-control`` command line.
+
+Commands
+--------
+``constrained-control reproduce [STUDY ...] [--quick] [--out DIR]``
+    Run the thesis studies (every registered study whose module exists, by default), show
+    progress, print a summary table and write the HTML report with ``results.json`` to ``DIR``
+    (default ``constrained-control-report``).
+``constrained-control list``
+    The registered studies with their thesis sections.
+
+Exit codes: 0 when every study ran and every check holds; 1 when a study failed or a check
+does not hold; 2 on bad input (unknown study, unusable ``--out``, bad option), reported in one
+line without a traceback; 130 when interrupted.
+
+Examples
+--------
+>>> main(["--version"])  # doctest: +ELLIPSIS
+constrained-control ...
+0
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    SpinnerColumn,
+    TextColumn,
+    TimeElapsedColumn,
+)
+from rich.table import Table
+
+from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.report.html import ReportInfo
+from constrained_control.report.outcome import StudyOutcome, run_outcome
+from constrained_control.report.writer import check_output_folder, write_report
+from constrained_control.studies import registry
+
+PROGRAM = "constrained-control"
+DEFAULT_OUT = Path("constrained-control-report")
+
+app = typer.Typer(
+    name=PROGRAM,
+    help="Control of systems with constraints (M. Bak, DTU 2000): reproduce the thesis.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _click_class(name: str) -> type[Exception]:
+    """A click exception class as Typer uses it (Typer >= 0.20 vendors its own click)."""
+    for cls in typer.BadParameter.__mro__:
+        if cls.__name__ == name:
+            return cls
+    raise LookupError(name)
+
+
+UsageError = _click_class("UsageError")
+ClickException = _click_class("ClickException")
+
+
+def _version() -> str:
+    try:
+        return metadata.version(PROGRAM)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"{PROGRAM} {_version()}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_show_version, is_eager=True,
+                     help="Print the version and exit."),
+    ] = False,
+) -> None:
+    """Control of systems with constraints (M. Bak, DTU 2000): reproduce the thesis.
+
+    Exit codes: 0 all ran and all checks hold; 1 a study failed or a check fails; 2 bad input.
+    """
+
+
+def _module_written(module: str) -> bool:
+    """True when a study's module exists (it may still fail to import: that is a failure).
+
+    ``registry.available()`` imports each module and drops any that raise
+    ``ModuleNotFoundError``, which would also hide a written study whose own import is
+    broken. Here only a module that does not exist is left out; a broken one runs and is
+    reported as failed.
+    """
+    if module in sys.modules:
+        return True
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def _ready() -> list[str]:
+    return [name for name, info in registry.STUDIES.items() if _module_written(info.module)]
+
+
+def _select(requested: Sequence[str]) -> list[str]:
+    """The studies to run, in the order given (all ready ones when none are given)."""
+    ready = _ready()
+    valid = ", ".join(ready) if ready else "(none: no study module is written yet)"
+    if not requested:
+        if not ready:
+            raise UsageError(f"nothing to run: no registered study is written yet "
+                                   f"(registered: {', '.join(registry.STUDIES) or 'none'})")
+        return ready
+    for name in requested:
+        if name not in registry.STUDIES:
+            raise UsageError(f"unknown study {name!r}; valid names: {valid}")
+        if name not in ready:
+            raise UsageError(
+                f"study {name!r} is registered but its module "
+                f"{registry.STUDIES[name].module} is not written yet; valid names: {valid}"
+            )
+    return list(dict.fromkeys(requested))
+
+
+@app.command()
+def reproduce(
+    studies: Annotated[
+        list[str] | None,
+        typer.Argument(metavar="STUDY", show_default=False,
+                       help="Studies to run (see 'constrained-control list'); all by default."),
+    ] = None,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Run the quick (shorter, coarser) mode of each study.")
+    ] = False,
+    out: Annotated[
+        Path,
+        typer.Option("--out", "-o", metavar="DIR",
+                     help="Report folder: new, empty, or a previous report (replaced atomically)."),
+    ] = DEFAULT_OUT,
+) -> None:
+    """Run the thesis studies and write the HTML report and results.json to DIR.
+
+    Exit codes: 0 all ran and all checks hold; 1 a study failed or a check fails; 2 bad input.
+    """
+    names = _select(studies or [])
+    try:
+        folder = check_output_folder(out)
+    except InvalidArgumentError as error:
+        raise UsageError(f"--out: expected {error.expected}, got '{out}'") from None
+    import matplotlib
+
+    matplotlib.use("Agg")  # figures are only saved as PNG: no window, no display needed
+    console = Console(stderr=True)
+    outcomes: list[StudyOutcome] = []
+    with Progress(
+        SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TimeElapsedColumn(), console=console,
+    ) as progress:
+        task = progress.add_task("studies", total=len(names))
+        for name in names:
+            progress.update(task, description=f"running {name}{' (quick)' if quick else ''}")
+            outcome = run_outcome(name, quick=quick)
+            outcomes.append(outcome)
+            progress.console.print(_one_line(outcome), highlight=False)
+            progress.advance(task)
+        pages = progress.add_task("writing report", total=len(outcomes))
+        write_report(
+            outcomes, folder, ReportInfo(quick=quick, version=_version()),
+            progress=lambda _name: progress.advance(pages),
+        )
+    stdout = Console()
+    stdout.print(_summary_table(outcomes))
+    stdout.print(f"Report: {folder / 'index.html'}", highlight=False, soft_wrap=True)
+    if not all(outcome.all_held for outcome in outcomes):
+        raise typer.Exit(1)
+
+
+@app.command("list")
+def list_studies() -> None:
+    """List the registered studies with their thesis sections."""
+    table = Table(title="Thesis studies")
+    table.add_column("Study", no_wrap=True)
+    table.add_column("Section", no_wrap=True)
+    table.add_column("Title")
+    table.add_column("Status", no_wrap=True)
+    for name, info in registry.STUDIES.items():
+        ready = _module_written(info.module)
+        table.add_row(escape(name), escape(info.section), escape(info.title),
+                      "[green]ready[/]" if ready else "[yellow]not written yet[/]")
+    Console().print(table)
+
+
+def _one_line(outcome: StudyOutcome) -> str:
+    if not outcome.ran:
+        return (f"[red]✗[/] {escape(outcome.name)}: failed after {outcome.seconds:.1f} s: "
+                f"{escape(outcome.error or '')}")
+    mark = "[green]✓[/]" if outcome.all_held else "[red]✗[/]"
+    return (f"{mark} {escape(outcome.name)}: {outcome.held}/{outcome.total} checks hold "
+            f"({outcome.seconds:.1f} s)")
+
+
+def _summary_table(outcomes: Sequence[StudyOutcome]) -> Table:
+    table = Table(title="Thesis checks")
+    table.add_column("Study", no_wrap=True)
+    table.add_column("Checks held", justify="right", no_wrap=True)
+    table.add_column("Seconds", justify="right", no_wrap=True)
+    table.add_column("Status")
+    for outcome in outcomes:
+        if not outcome.ran:
+            table.add_row(outcome.name, "–", f"{outcome.seconds:.2f}",
+                          f"[red]failed: {escape(outcome.error or '')}[/]")
+            continue
+        status = ("[green]all hold[/]" if outcome.all_held
+                  else f"[red]{outcome.total - outcome.held} do not hold[/]")
+        table.add_row(outcome.name, f"{outcome.held} / {outcome.total}",
+                      f"{outcome.seconds:.2f}", status)
+    held = sum(outcome.held for outcome in outcomes)
+    total = sum(outcome.total for outcome in outcomes)
+    table.add_section()
+    table.add_row("total", f"{held} / {total}",
+                  f"{sum(outcome.seconds for outcome in outcomes):.2f}", "")
+    return table
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line and return its exit code (the console-script entry point).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments without the program name; ``sys.argv[1:]`` by default.
+
+    Returns
+    -------
+    int
+        0 success, 1 a study failed or a check does not hold, 2 bad input, 130 interrupted.
+    """
+    command = typer.main.get_command(app)
+    arguments = list(argv) if argv is not None else sys.argv[1:]
+    try:
+        result = command.main(args=arguments, prog_name=PROGRAM, standalone_mode=False)
+    except UsageError as error:
+        context = getattr(error, "ctx", None)
+        if type(error).__name__ == "NoArgsIsHelpError" and context is not None:
+            typer.echo(context.get_help())  # bare command: show its help, exit 2 as click does
+            return 2
+        message = " ".join(error.format_message().split())  # type: ignore[attr-defined]
+        typer.echo(f"{PROGRAM}: error: {message}", err=True)
+        return 2
+    except ClickException as error:
+        message = " ".join(error.format_message().split())  # type: ignore[attr-defined]
+        typer.echo(f"{PROGRAM}: error: {message}", err=True)
+        return int(getattr(error, "exit_code", 1))
+    except (typer.Abort, KeyboardInterrupt):
+        typer.echo(f"{PROGRAM}: interrupted", err=True)
+        return 130
+    return result if isinstance(result, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""Save a study's matplotlib figures as PNG files for the HTML report.
+
+PNG output always goes through matplotlib's Agg renderer (whatever the interactive backend),
+at :data:`DPI` dots per inch, so the report renders the same headless and on a desktop.
+A figure that cannot be saved is reported on the study's page instead of aborting the report.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> from matplotlib.figure import Figure
+>>> figure = Figure(figsize=(4, 3))
+>>> _ = figure.subplots().plot([0, 1], [0, 1])
+>>> with tempfile.TemporaryDirectory() as folder:
+...     saved = save_figures({"Step response": figure}, pathlib.Path(folder), "demo")
+...     (saved[0].filename, saved[0].width, saved[0].height)
+('demo-step-response.png', 480, 360)
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+DPI = 120
+"""Resolution of the report's PNG figures (a 6.4 x 4.8 in figure is 768 x 576 pixels)."""
+
+
+@dataclass(frozen=True)
+class SavedFigure:
+    """One figure of a study page.
+
+    Parameters
+    ----------
+    name : str
+        The figure's name in the study result (its caption).
+    filename : str
+        The PNG file, relative to the report folder; ``""`` when saving failed.
+    width, height : int
+        Pixel size of the PNG (0 when saving failed).
+    error : str
+        Why the figure could not be saved; ``""`` when it was.
+    """
+
+    name: str
+    filename: str
+    width: int = 0
+    height: int = 0
+    error: str = ""
+
+
+def slug(text: str) -> str:
+    """A lowercase file-name fragment of ``text`` (letters, digits, underscores and dashes).
+
+    Examples
+    --------
+    >>> slug("Fig 2.21: y(t), u(t)")
+    'fig-2-21-y-t-u-t'
+    """
+    return re.sub(r"[^a-z0-9_]+", "-", text.lower()).strip("-") or "figure"
+
+
+def save_figures(
+    figures: Mapping[str, Any], folder: Path, prefix: str, dpi: int = DPI
+) -> list[SavedFigure]:
+    """Write every figure as ``<prefix>-<slug of its name>.png`` in ``folder``.
+
+    Parameters
+    ----------
+    figures : mapping
+        ``name -> matplotlib.figure.Figure`` (any object with ``savefig``).
+    folder : pathlib.Path
+        Existing folder the PNG files go to.
+    prefix : str
+        File-name prefix, normally the study's name.
+    dpi : int
+        Resolution in dots per inch.
+
+    Returns
+    -------
+    list of SavedFigure
+        In the order of ``figures``; a figure whose ``savefig`` raised has ``error`` set.
+    """
+    saved = []
+    used: set[str] = set()
+    for name, figure in figures.items():
+        stem = f"{slug(prefix)}-{slug(str(name))}"
+        filename, counter = f"{stem}.png", 2
+        while filename in used:
+            filename, counter = f"{stem}-{counter}.png", counter + 1
+        used.add(filename)
+        path = folder / filename
+        try:
+            # format="png" selects the Agg canvas even under an interactive backend.
+            figure.savefig(path, format="png", dpi=dpi)
+            width, height = png_size(path)
+        except Exception as error:  # a broken figure is shown as such, the report goes on
+            path.unlink(missing_ok=True)
+            saved.append(SavedFigure(str(name), "", error=f"{type(error).__name__}: {error}"))
+            continue
+        finally:
+            _close(figure)
+        saved.append(SavedFigure(str(name), filename, width, height))
+    return saved
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    """Width and height in pixels of a PNG file, read from its IHDR header."""
+    with path.open("rb") as handle:
+        header = handle.read(24)
+    if len(header) < 24 or header[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError(f"{path.name}: not a PNG file")
+    width, height = struct.unpack(">II", header[16:24])
+    return int(width), int(height)
+
+
+def _close(figure: Any) -> None:
+    """Release a figure that pyplot manages (a no-op for a bare ``Figure``)."""
+    from matplotlib.figure import Figure
+
+    if isinstance(figure, Figure):
+        import matplotlib.pyplot as plt
+
+        plt.close(figure)  # Gcf.destroy_fig: ignores figures pyplot does not manage
