@@ -1,0 +1,326 @@
+"""QP backends for the predictive controller: DAQP (dense, default) and OSQP (sparse).
+
+A backend is built once for one :class:`~constrained_control.mpc.problem.DenseQP` (the
+Hessian and the constraint matrix are set up, and factorized where the solver allows, at
+construction) and then solves a sample's QP from the sample-dependent vectors only::
+
+    solution = solver.solve(f, lower, upper, warm_start)
+
+* :class:`DaqpSolver` wraps a reusable ``daqp.Model`` (dual active set, dense). Its warm start
+  is the shifted active set of the previous sample, passed explicitly as DAQP ``sense`` flags,
+  so the result depends only on the arguments (the controller stays pure).
+* :class:`OsqpSolver` wraps an ``osqp.OSQP`` workspace set up once with the sparse
+  ``[I; A]`` constraint matrix; each sample only ``q``, ``l`` and ``u`` are updated and the
+  shifted previous primal solution is the warm start. It condenses nothing further: the QP it
+  receives is the dense one (see ``docs/mpc.md``).
+
+Nothing here raises on a failed solve: the status says what happened and the controller's
+infeasibility policy (``docs/infeasibility.md``) decides what to apply.
+
+Examples
+--------
+>>> import numpy as np
+>>> from constrained_control.mpc.solvers import DaqpSolver, QPData
+>>> qp = QPData(H=np.eye(2), A=np.zeros((0, 2)), variable_lower=np.full(2, -0.5),
+...             variable_upper=np.full(2, 0.5))
+>>> solution = DaqpSolver(qp).solve(np.array([-1.0, 2.0]), np.zeros(0), np.zeros(0))
+>>> solution.x, solution.status
+(array([ 0.5, -0.5]), 'optimal')
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
+from constrained_control.core.validation import FloatArray
+
+_INF = 1e30
+
+
+@dataclass(frozen=True, eq=False)
+class QPData:
+    """The constant part of a QP ``min 1/2 x'Hx + f'x``, ``lower <= A x <= upper``, bounds on x.
+
+    :class:`~constrained_control.mpc.problem.DenseQP` has these attributes too and can be passed
+    wherever a ``QPData`` is expected.
+    """
+
+    H: FloatArray
+    A: FloatArray
+    variable_lower: FloatArray
+    variable_upper: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class WarmStart:
+    """A warm start: a primal guess and the active set (``+1`` upper, ``-1`` lower, ``0`` free).
+
+    Attributes
+    ----------
+    x : numpy.ndarray or None
+        Primal guess.
+    active_bounds : numpy.ndarray or None
+        One flag per variable bound.
+    active_rows : numpy.ndarray or None
+        One flag per general row.
+    """
+
+    x: FloatArray | None = None
+    active_bounds: np.ndarray | None = None
+    active_rows: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class QPSolution:
+    """The outcome of one solve.
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        Primal solution (NaN when the solver produced none).
+    status : str
+        ``"optimal"``, ``"infeasible"``, ``"iteration_limit"``, ``"inaccurate"`` or
+        ``"failed: ..."``.
+    iterations : int
+        Solver iterations.
+    active_bounds, active_rows : numpy.ndarray
+        Active set at the solution (``+1`` upper, ``-1`` lower, ``0`` inactive).
+    solver : str
+        Backend name.
+    """
+
+    x: FloatArray
+    status: str
+    iterations: int
+    active_bounds: np.ndarray
+    active_rows: np.ndarray
+    solver: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True for an optimal solution with finite numbers."""
+        return self.status == "optimal" and bool(np.all(np.isfinite(self.x)))
+
+
+def _flags(lam: FloatArray, tol: float = 0.0) -> np.ndarray:
+    return np.where(lam > tol, 1, np.where(lam < -tol, -1, 0)).astype(np.int8)
+
+
+class QPSolver(ABC):
+    """A QP backend set up for one constant ``(H, A, bounds)``."""
+
+    name = "solver"
+
+    @abstractmethod
+    def solve(
+        self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
+    ) -> QPSolution:
+        """Solve with the sample's linear cost ``f`` and row bounds ``lower``/``upper``."""
+
+
+class DaqpSolver(QPSolver):
+    """Dense dual active-set QP solver DAQP (Arnstrom et al. 2022), warm-started by active set.
+
+    Parameters
+    ----------
+    qp : QPData or DenseQP
+        The constant QP data.
+    iteration_limit : int
+        Active-set iteration cap; reaching it returns status ``"iteration_limit"``.
+    primal_tolerance : float
+        DAQP ``primal_tol``.
+    warm_start : bool
+        Use the active set passed to :meth:`solve`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> qp = QPData(np.eye(1), np.ones((1, 1)), np.full(1, -np.inf), np.full(1, np.inf))
+    >>> DaqpSolver(qp).solve(np.array([-3.0]), np.array([-1.0]), np.array([1.0])).x
+    array([1.])
+    """
+
+    name = "daqp"
+
+    def __init__(
+        self,
+        qp: Any,
+        iteration_limit: int = 1000,
+        primal_tolerance: float = 1e-9,
+        warm_start: bool = True,
+    ) -> None:
+        import daqp
+
+        self._H = np.array(qp.H, dtype=float, order="C")
+        self._A = np.array(qp.A, dtype=float, order="C").reshape(-1, self._H.shape[0])
+        self.n = self._H.shape[0]
+        self.m = self._A.shape[0]
+        self._vlo = np.clip(np.asarray(qp.variable_lower, float), -_INF, _INF)
+        self._vhi = np.clip(np.asarray(qp.variable_upper, float), -_INF, _INF)
+        self.warm_start = bool(warm_start)
+        self._model = daqp.Model()
+        self._settings = {"iter_limit": int(iteration_limit), "primal_tol": float(primal_tolerance)}
+        self._sense0 = np.zeros(self.n + self.m, dtype=np.int32)
+        flag, _ = self._model.setup(
+            self._H, np.zeros(self.n), self._A,
+            np.concatenate([self._vhi, np.full(self.m, _INF)]),
+            np.concatenate([self._vlo, np.full(self.m, -_INF)]),
+            self._sense0.copy(),
+        )
+        if flag < 0:
+            raise InvalidArgumentError("qp", "a QP DAQP can set up (H positive definite)", flag)
+        self._model.settings = self._settings
+
+    def _sense(self, warm: WarmStart | None) -> np.ndarray:
+        sense = self._sense0.copy()
+        if warm is None or not self.warm_start:
+            return sense
+        flags = []
+        flags.append(np.zeros(self.n) if warm.active_bounds is None else warm.active_bounds)
+        flags.append(np.zeros(self.m) if warm.active_rows is None else warm.active_rows)
+        active = np.concatenate(flags)
+        # DAQP sense bits: 1 = active, 2 = active at the lower bound.
+        sense[active > 0] = 1
+        sense[active < 0] = 3
+        return sense
+
+    def solve(
+        self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
+    ) -> QPSolution:
+        bu = np.concatenate([self._vhi, np.clip(upper, -_INF, _INF)])
+        bl = np.concatenate([self._vlo, np.clip(lower, -_INF, _INF)])
+        try:
+            self._model.update(f=np.asarray(f, float), bupper=bu, blower=bl,
+                               sense=self._sense(warm))
+            x, _, exitflag, info = self._model.solve()
+        except Exception as exc:
+            return _failed(self.n, self.m, self.name, exc)
+        status = {1: "optimal", 2: "optimal", -1: "infeasible", -4: "iteration_limit"}.get(
+            int(exitflag), f"failed: DAQP exitflag {int(exitflag)}"
+        )
+        lam = np.asarray(info.get("lam", np.zeros(self.n + self.m)), float)
+        flags = _flags(lam)
+        return QPSolution(
+            np.asarray(x, float), status, int(info.get("iterations", 0)),
+            flags[: self.n], flags[self.n :], self.name,
+        )
+
+
+def _failed(n: int, m: int, name: str, exc: BaseException) -> QPSolution:
+    return QPSolution(np.full(n, np.nan), f"failed: {type(exc).__name__}: {exc}", 0,
+                      np.zeros(n, np.int8), np.zeros(m, np.int8), name)
+
+
+class OsqpSolver(QPSolver):
+    """Sparse ADMM QP solver OSQP (Stellato et al. 2020), set up once, updated per sample.
+
+    Parameters
+    ----------
+    qp : QPData or DenseQP
+        The constant QP data.
+    iteration_limit : int
+        ADMM iteration cap (status ``"iteration_limit"`` when reached).
+    tolerance : float
+        Absolute and relative tolerance; the solution is polished.
+    warm_start : bool
+        Start from the primal guess passed to :meth:`solve`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> qp = QPData(np.eye(1), np.ones((1, 1)), np.full(1, -np.inf), np.full(1, np.inf))
+    >>> x = OsqpSolver(qp).solve(np.array([-3.0]), np.array([-1.0]), np.array([1.0])).x
+    >>> bool(abs(x[0] - 1.0) < 1e-6)
+    True
+    """
+
+    name = "osqp"
+
+    def __init__(
+        self, qp: Any, iteration_limit: int = 20000, tolerance: float = 1e-9,
+        warm_start: bool = True,
+    ) -> None:
+        import osqp
+        import scipy.sparse as sparse
+
+        H = np.asarray(qp.H, float)
+        A = np.asarray(qp.A, float).reshape(-1, H.shape[0])
+        self.n, self.m = H.shape[0], A.shape[0]
+        vlo = np.asarray(qp.variable_lower, float)
+        vhi = np.asarray(qp.variable_upper, float)
+        self._bounded = np.flatnonzero(np.isfinite(vlo) | np.isfinite(vhi))
+        identity = sparse.eye(self.n, format="csc")[self._bounded]
+        rows = sparse.vstack([identity, sparse.csc_matrix(A)])
+        self._vlo = vlo[self._bounded]
+        self._vhi = vhi[self._bounded]
+        self.warm_start = bool(warm_start)
+        self._solver = osqp.OSQP()
+        lower = np.concatenate([self._vlo, np.full(self.m, -np.inf)])
+        upper = np.concatenate([self._vhi, np.full(self.m, np.inf)])
+        self._solver.setup(
+            sparse.triu(sparse.csc_matrix(H), format="csc"), np.zeros(self.n),
+            sparse.csc_matrix(rows), lower, upper, verbose=False, eps_abs=tolerance,
+            eps_rel=tolerance, polishing=True, max_iter=int(iteration_limit),
+            warm_starting=True,
+        )
+
+    def solve(
+        self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
+    ) -> QPSolution:
+        try:
+            self._solver.update(
+                q=np.asarray(f, float),
+                l=np.concatenate([self._vlo, lower]),
+                u=np.concatenate([self._vhi, upper]),
+            )
+            if self.warm_start and warm is not None and warm.x is not None:
+                self._solver.warm_start(x=np.asarray(warm.x, float))
+            result = self._solver.solve(raise_error=False)
+        except Exception as exc:
+            return _failed(self.n, self.m, self.name, exc)
+        value = int(result.info.status_val)
+        status = {1: "optimal", 2: "inaccurate", -2: "iteration_limit", -3: "infeasible",
+                  3: "infeasible"}.get(value, f"failed: OSQP {result.info.status}")
+        x = np.asarray(result.x, float) if result.x is not None else np.full(self.n, np.nan)
+        size = len(self._vlo) + self.m
+        y = np.asarray(result.y, float) if result.y is not None else np.zeros(size)
+        scale = 1e-7 * max(1.0, float(np.max(np.abs(y))) if y.size else 1.0)
+        flags = _flags(np.nan_to_num(y), scale)
+        bounds = np.zeros(self.n, np.int8)
+        bounds[self._bounded] = flags[: self._bounded.size]
+        return QPSolution(x, status, int(result.info.iter), bounds,
+                          flags[self._bounded.size :], self.name)
+
+
+SolverFactory = Callable[[Any], QPSolver]
+
+_BACKENDS: dict[str, SolverFactory] = {"daqp": DaqpSolver, "osqp": OsqpSolver}
+
+
+def make_solver(solver: Any, qp: Any) -> QPSolver:
+    """Build the backend ``solver`` (``"daqp"``, ``"osqp"``, or a factory ``qp -> QPSolver``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> qp = QPData(np.eye(1), np.zeros((0, 1)), np.full(1, -1.0), np.full(1, 1.0))
+    >>> make_solver("osqp", qp).name
+    'osqp'
+    """
+    if isinstance(solver, str):
+        if solver not in _BACKENDS:
+            raise InvalidArgumentError("solver", f"one of {sorted(_BACKENDS)}", solver)
+        return _BACKENDS[solver](qp)
+    if callable(solver):
+        built = solver(qp)
+        if not isinstance(built, QPSolver):
+            raise ArgumentTypeError("solver", "a factory returning a QPSolver", built)
+        return built
+    raise ArgumentTypeError("solver", "'daqp', 'osqp' or a factory qp -> QPSolver", solver)
