@@ -7,6 +7,7 @@ expected numbers are the literal values below, not anything a real study compute
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import types
@@ -44,7 +45,7 @@ EXPECTED_HELD_JSON = [
 
 def _fake_run(name: str, checks: list[Check]):
     def run(quick: bool = False) -> StudyResult:
-        figure = Figure(figsize=(4, 3))  # 4 x 3 in at the report's 120 dpi: 480 x 360 px
+        figure = Figure(figsize=(4, 3))
         axes = figure.subplots()
         axes.plot([0.0, 1.0, 2.0], [0.0, 1.0, 0.5] if quick else [0.0, 0.8, 1.0])
         frame = pd.DataFrame({"scheme": ["Hanus", "Kapoor"], "Ma": [1.11, 1.25]})
@@ -112,9 +113,12 @@ def test_index_and_study_page_show_every_number(fake_registry, tmp_path):
     assert 'href="fake_ok.html"' in index and 'href="fake_off.html"' in index
     assert "<link" not in index and "http://" not in index and "https://" not in index
     page = (out / "fake_ok.html").read_text(encoding="utf-8")
-    assert '<img src="fake_ok-response-y-t.png"' in page
-    assert 'width="480" height="360"' in page
-    assert png_size(out / "fake_ok-response-y-t.png") == (480, 360)
+    [(source, width, height)] = re.findall(r'<img src="([^"]+)" alt="Response y\(t\)" '
+                                           r'width="(\d+)" height="(\d+)"', page)
+    assert source == "fake_ok-response-y-t.png"
+    # The page states the PNG's own size; a 4 x 3 in figure at 120 dpi is at most 480 x 360.
+    assert png_size(out / source) == (int(width), int(height))
+    assert 240 < int(width) <= 480 and 180 < int(height) <= 360
     assert "Table 2.6 (fake)" in page and "<td>Kapoor</td>" in page and "1.25" in page
     assert "reconstruction note of fake_ok" in page
 

@@ -1,7 +1,8 @@
 """Save a study's matplotlib figures as PNG files for the HTML report.
 
 PNG output always goes through matplotlib's Agg renderer (whatever the interactive backend),
-at :data:`DPI` dots per inch, so the report renders the same headless and on a desktop.
+at :data:`DPI` dots per inch, cropped to the drawn area (``bbox_inches="tight"``), so the
+report renders the same headless and on a desktop.
 A figure that cannot be saved is reported on the study's page instead of aborting the report.
 
 Examples
@@ -12,8 +13,8 @@ Examples
 >>> _ = figure.subplots().plot([0, 1], [0, 1])
 >>> with tempfile.TemporaryDirectory() as folder:
 ...     saved = save_figures({"Step response": figure}, pathlib.Path(folder), "demo")
-...     (saved[0].filename, saved[0].width, saved[0].height)
-('demo-step-response.png', 480, 360)
+...     saved[0].filename, saved[0].width <= 480, saved[0].height <= 360
+('demo-step-response.png', True, True)
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 DPI = 120
-"""Resolution of the report's PNG figures (a 6.4 x 4.8 in figure is 768 x 576 pixels)."""
+"""Resolution of the report's PNG figures (a 6.4 x 4.8 in figure is at most 768 x 576 pixels)."""
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ def save_figures(
         path = folder / filename
         try:
             # format="png" selects the Agg canvas even under an interactive backend.
-            figure.savefig(path, format="png", dpi=dpi)
+            figure.savefig(path, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.1)
             width, height = png_size(path)
         except Exception as error:  # a broken figure is shown as such, the report goes on
             path.unlink(missing_ok=True)

@@ -2,8 +2,8 @@
 
 The pages are self-contained: inline CSS, no web fonts, no CDN, no external script. Figures
 are PNG files next to the pages, embedded with ``<img>``. A small inline script marks every
-image with ``data-rendered="yes"`` once it has loaded (``"no"`` if it failed), which the
-headless-browser test reads back from the DOM.
+image with ``data-rendered="yes"`` once it has loaded (``"no"`` if it failed) and with its
+decoded size, which the headless-browser test reads back from the DOM.
 
 Examples
 --------
@@ -85,9 +85,11 @@ td.note { color: var(--muted); font-size: 13px; }
 .bar { display: inline-block; width: 80px; height: 8px; background: var(--fail-bg);
        border-radius: 4px; overflow: hidden; vertical-align: middle; margin-left: 8px; }
 .bar > span { display: block; height: 100%; background: var(--held); }
-figure { margin: 18px 0; padding: 10px; border: 1px solid var(--line); border-radius: 6px;
-         display: inline-block; max-width: 100%; }
-figure img { max-width: 100%; height: auto; display: block; }
+.figures { display: flex; flex-wrap: wrap; gap: 16px; margin: 12px 0; }
+figure { margin: 0; padding: 10px; border: 1px solid var(--line); border-radius: 6px;
+         flex: 1 1 520px; max-width: 100%; }
+figure.broken { color: var(--fail); background: var(--fail-bg); }
+figure img { width: 100%; height: auto; display: block; }
 figcaption { color: var(--muted); font-size: 13px; margin-top: 6px; }
 .frame { overflow-x: auto; }
 .frame table { width: auto; min-width: 40%; }
@@ -99,10 +101,15 @@ ul.notes li { margin-bottom: 6px; }
 footer { margin-top: 40px; color: var(--muted); font-size: 12px; }
 """
 
-# Marks each <img> with data-rendered="yes" once it has decoded, "no" if it failed.
+# Marks each <img> with data-rendered="yes" once it has decoded ("no" if it failed) and its
+# decoded pixel size (data-natural-width, data-natural-height).
 IMAGE_SCRIPT = """
 document.querySelectorAll("img").forEach(function (img) {
-  function mark() { img.dataset.rendered = (img.complete && img.naturalWidth > 0) ? "yes" : "no"; }
+  function mark() {
+    img.dataset.rendered = (img.complete && img.naturalWidth > 0) ? "yes" : "no";
+    img.dataset.naturalWidth = String(img.naturalWidth);
+    img.dataset.naturalHeight = String(img.naturalHeight);
+  }
   if (img.complete) { mark(); }
   img.addEventListener("load", mark);
   img.addEventListener("error", mark);
@@ -240,7 +247,7 @@ def render_study_page(
     info : ReportInfo
         Run facts for the header.
     """
-    status = "ran" if outcome.ran else "failed"
+    status = "ran to completion" if outcome.ran else "failed"
     facts = (
         f"Thesis section {_e(outcome.section)} · {outcome.seconds:.2f} s · "
         f"{'quick' if info.quick else 'full'} mode · {status}"
@@ -260,19 +267,20 @@ def render_study_page(
         f'<div class="verdict {"held" if good else "fail"}" id="verdict">'
         f"{outcome.held} of {outcome.total} checks hold</div>"
     )
+    notes = any(check.note for check in outcome.checks)  # a Note column only when used
     parts.append("<h2>Thesis numbers beside ours</h2>")
     parts.append(
         '<table id="checks"><thead><tr><th>Quantity</th><th>Source</th><th>Thesis</th>'
-        "<th>Ours</th><th>Difference</th><th>Tolerance</th><th>Verdict</th><th>Note</th>"
-        "</tr></thead><tbody>"
+        "<th>Ours</th><th>Difference</th><th>Tolerance</th><th>Verdict</th>"
+        f"{'<th>Note</th>' if notes else ''}</tr></thead><tbody>"
     )
     for check in outcome.checks:
-        parts.append(_check_row(check, note=True))
+        parts.append(_check_row(check, note=notes))
     parts.append("</tbody></table>")
     if figures:
-        parts.append("<h2>Figures</h2>")
-        for figure in figures:
-            parts.append(_figure(figure))
+        parts.append('<h2>Figures</h2><div class="figures">')
+        parts.extend(_figure(figure) for figure in figures)
+        parts.append("</div>")
     if result.tables:
         parts.append("<h2>Tables</h2>")
         for table in result.tables:
@@ -290,8 +298,8 @@ def _e(text: object) -> str:
 
 def _header(title: str, info: ReportInfo, subtitle: str = "") -> str:
     meta = subtitle or (
-        f"Numbers of {THESIS} beside the ones constrained-control {_e(info.version)} computes"
-        f" · {'quick' if info.quick else 'full'} mode · generated {_e(info.generated)}"
+        f"The values of {THESIS}, beside the values constrained-control {_e(info.version)}"
+        f" computes · {'quick' if info.quick else 'full'} mode · generated {_e(info.generated)}"
     )
     return f'<header class="top"><h1>{_e(title)}</h1><p class="meta">{meta}</p></header>'
 
@@ -347,8 +355,9 @@ def _figure(figure: SavedFigure) -> str:
         return (f'<figure class="broken"><figcaption>{_e(figure.name)}: could not be drawn '
                 f"({_e(figure.error)})</figcaption></figure>")
     return (
-        f'<figure><img src="{_e(figure.filename)}" alt="{_e(figure.name)}" '
-        f'width="{figure.width}" height="{figure.height}">'
+        f'<figure><a href="{_e(figure.filename)}" title="Full size">'
+        f'<img src="{_e(figure.filename)}" alt="{_e(figure.name)}" '
+        f'width="{figure.width}" height="{figure.height}"></a>'
         f"<figcaption>{_e(figure.name)}</figcaption></figure>"
     )
 
