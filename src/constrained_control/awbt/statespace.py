@@ -302,3 +302,58 @@ def observer_anti_windup_gain(plant: Any) -> FloatArray:
     array([[1.]])
     """
     return np.array(as_statespace(plant).B, dtype=float)
+
+
+def pid_controller(
+    gain: float,
+    integral_time: float,
+    derivative_time: float,
+    filter_ratio: float,
+    setpoint_weight: float = 1.0,
+    derivative_weight: float = 1.0,
+) -> TwoDofController:
+    """The continuous 2-DoF PID with derivative filter as a :class:`TwoDofController`.
+
+    ``u = K (b r - y) + (K/Ti) int(r - y) dt + K Td s / (1 + s Td/N) (c r - y)``
+    (Astrom and Rundqwist 1989; the double-tank controller of section 2.6.2). The states are
+    ``xc1 = int e dt`` and the derivative-filter state ``xc2``, which gives the matrices of
+    DETAILS.md 1.3 and ``F - M H`` of (2.189)::
+
+        F  = [[0, 0], [0, -N/Td]]      H  = [K/Ti, N]
+        Gr = [1, -c K N/Td]            Gy = [1, -K N/Td]
+        Jr = K (b + c N)               Jy = K (1 + N)
+
+    Parameters
+    ----------
+    gain : float
+        ``K``.
+    integral_time : float
+        ``Ti`` > 0, seconds.
+    derivative_time : float
+        ``Td`` > 0, seconds.
+    filter_ratio : float
+        ``N`` > 0: the derivative filter time constant is ``Td / N``.
+    setpoint_weight : float
+        ``b``, the reference weight of the proportional term.
+    derivative_weight : float
+        ``c``, the reference weight of the derivative term (1: derivative of the error).
+
+    Examples
+    --------
+    >>> pid = pid_controller(5.0, 40.0, 15.0, 5.0, setpoint_weight=0.3)
+    >>> float(pid.Jr[0, 0]), float(pid.Jy[0, 0])
+    (26.5, 30.0)
+    """
+    K = float(gain)
+    Ti = as_positive(integral_time, "integral_time")
+    Td = as_positive(derivative_time, "derivative_time")
+    N = as_positive(filter_ratio, "filter_ratio")
+    b, c = float(setpoint_weight), float(derivative_weight)
+    return TwoDofController(
+        F=[[0.0, 0.0], [0.0, -N / Td]],
+        Gr=[[1.0], [-c * K * N / Td]],
+        Gy=[[1.0], [-K * N / Td]],
+        H=[[K / Ti, N]],
+        Jr=[[K * (b + c * N)]],
+        Jy=[[K * (1.0 + N)]],
+    )

@@ -94,6 +94,7 @@ class Actuator:
     rate_upper: Any = None
     size: int | None = None
     _cache: dict[str, FloatArray] = field(default_factory=dict, repr=False, compare=False)
+    _rate_limited: bool = field(default=False, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         sizes = [
@@ -135,6 +136,9 @@ class Actuator:
         ):
             value.setflags(write=False)
             self._cache[name] = value
+        object.__setattr__(
+            self, "_rate_limited", bool(np.any(np.isfinite(rate_lower)) or np.any(np.isfinite(rate_upper)))
+        )
 
     # -- limits as arrays -------------------------------------------------------------------
     @property
@@ -160,7 +164,7 @@ class Actuator:
     @property
     def has_rate_limit(self) -> bool:
         """True when any rate limit is finite."""
-        return bool(np.any(np.isfinite(self.du_min)) or np.any(np.isfinite(self.du_max)))
+        return self._rate_limited
 
     @property
     def has_magnitude_limit(self) -> bool:
@@ -242,7 +246,7 @@ class Actuator:
         lower, upper = self.rate_bounds(u_prev, dt)
         command = np.asarray(u_cmd, dtype=float)
         # A NaN command is never passed on: it holds the previous input (or 0 clipped).
-        if np.any(~np.isfinite(command)):
+        if not np.isfinite(command).all():
             fallback = np.zeros(self.size) if u_prev is None else np.asarray(u_prev, dtype=float)
             command = np.where(np.isnan(command), fallback, command)
         return np.clip(command, lower, upper)

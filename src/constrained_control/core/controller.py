@@ -91,13 +91,21 @@ class Controller(ABC):
                     "r", f"shape ({self.preview + 1}, {self.reference_size})", values.shape
                 )
             return values
-        return as_vector(r, "r", self.reference_size, finite=False)
+        return _vector(r, "r", self.reference_size)
 
     def _measurement(self, y: Any) -> FloatArray:
-        return as_vector(y, "y", self.measurement_size, finite=False)
+        return _vector(y, "y", self.measurement_size)
 
     def _input(self, u: Any, name: str = "u_applied") -> FloatArray:
-        return as_vector(u, name, self.input_size, finite=False)
+        return _vector(u, name, self.input_size)
+
+
+def _vector(value: Any, name: str, size: int) -> FloatArray:
+    # hot path of every controller step: accept a right-shaped array at once, else validate
+    array = np.asarray(value, dtype=float)
+    if array.shape == (size,):
+        return array
+    return as_vector(value, name, size, finite=False)
 
 
 class StaticGain(Controller):

@@ -102,7 +102,7 @@ def as_statespace(system: Any, timebase: Timebase | None = None) -> StateSpace:
 
     Parameters
     ----------
-    system : StateSpace, control.StateSpace, control.TransferFunction or tuple
+    system : StateSpace, LinearPlant, control.StateSpace, control.TransferFunction or tuple
         A python-control system (its ``dt`` is read: 0 is continuous, a positive number a
         sample time) or a tuple ``(A, B, C, D)``.
     timebase : Continuous or Discrete, optional
@@ -119,6 +119,9 @@ def as_statespace(system: Any, timebase: Timebase | None = None) -> StateSpace:
         if timebase is not None and timebase != system.timebase:
             raise TimebaseError("timebase", f"{system.timebase} (the system's)", timebase)
         return system
+    inner = getattr(system, "system", None)  # a LinearPlant carries its StateSpace
+    if isinstance(inner, StateSpace):
+        return as_statespace(inner, timebase)
     if isinstance(system, tuple):
         if len(system) not in (3, 4):
             raise InvalidArgumentError("system", "a tuple (A, B, C) or (A, B, C, D)", len(system))

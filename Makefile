@@ -1,0 +1,36 @@
+# The front door: `make run` runs the main job, `make test` runs the tests.
+# Both create the virtual environment .venv themselves from pyproject.toml.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+OUT ?= constrained-control-report
+
+.PHONY: run run-quick test test-slow lint bench clean
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $@
+
+run: $(BIN)/.installed
+	$(BIN)/constrained-control reproduce --out $(OUT)
+
+run-quick: $(BIN)/.installed
+	$(BIN)/constrained-control reproduce --quick --out $(OUT)
+
+test: $(BIN)/.installed
+	$(BIN)/python -m pytest -n 2
+
+test-slow: $(BIN)/.installed
+	$(BIN)/python -m pytest -n 2 -m slow
+
+lint: $(BIN)/.installed
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/mypy
+
+bench: $(BIN)/.installed
+	$(BIN)/python benchmarks/bench_simulator.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache
