@@ -106,8 +106,9 @@ def test_index_and_study_page_show_every_number(fake_registry, tmp_path):
     for check in HELD_CHECKS + FAILING_CHECKS:
         assert check.quantity in index
         assert check.source in index
-    for shown in ["1.11", "1.115", "0.0478", "0.0479", "Hanus", "0.25", "0.4"]:
+    for shown in ["1.11", "1.115", "0.0478", "0.0479", "0.25", "0.4"]:
         assert f'<td class="num">{shown}</td>' in index
+    assert index.count('<td class="text">Hanus</td>') == 2
     assert index.count('class="status">holds<') == 3
     assert index.count('class="status">does not hold<') == 1
     assert 'href="fake_ok.html"' in index and 'href="fake_off.html"' in index

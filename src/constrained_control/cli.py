@@ -181,6 +181,7 @@ def reproduce(
             outcomes.append(outcome)
             progress.console.print(_one_line(outcome), highlight=False)
             progress.advance(task)
+        progress.update(task, description="studies")
         pages = progress.add_task("writing report", total=len(outcomes))
         write_report(
             outcomes, folder, ReportInfo(quick=quick, version=_version()),

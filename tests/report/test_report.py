@@ -94,7 +94,8 @@ class _DomSummary(HTMLParser):
         elif tag == "tbody":
             self._in_body = True
         elif tag == "tr" and self._table is not None and self._in_body:
-            self.rows[self._table].append(attributes.get("class") or "")
+            if attributes.get("class") != "group":  # a study's heading row
+                self.rows[self._table].append(attributes.get("class") or "")
         elif tag == "img":
             self.images.append(attributes)
         elif tag == "a" and attributes.get("href"):
@@ -122,7 +123,8 @@ def test_report_pages_hold_every_number_and_colour_verdicts(tmp_path):
     text = (out / "index.html").read_text(encoding="utf-8")
     assert "3 of 4 checks hold across 2 studies; 1 study failed to run" in text
     # ours - thesis = 0.004 on 1.11, i.e. +0.36 %; 0.40 - 0.25 = +0.15, +60 %.
-    assert "+0.004 (+0.36 %)" in text and "+0.15 (+60 %)" in text
+    assert '+0.004<span class="relative">(+0.36 %)</span>' in text
+    assert '+0.15<span class="relative">(+60 %)</span>' in text
     assert "± 2 %" not in text and "± 1 %" in text and "± 0.02" in text
     page = (out / "tank.html").read_text(encoding="utf-8")
     assert "Thesis section 2.6.2 · 1.25 s · quick mode" in page

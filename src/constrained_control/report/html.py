@@ -81,11 +81,19 @@ tr.held td.status { color: var(--held); background: var(--held-bg); font-weight:
 tr.fail td.status { color: var(--fail); background: var(--fail-bg); font-weight: 600; }
 tr.error td.status { color: var(--error); background: var(--error-bg); font-weight: 600; }
 tr.fail td { background: #fffafa; }
-td.note { color: var(--muted); font-size: 13px; }
+td.note { color: var(--muted); font-size: 13px; min-width: 200px; }
+td.quantity { min-width: 200px; }
+td.source { min-width: 110px; color: var(--muted); }
+td.text { font-size: 13px; }
+span.relative { display: block; color: var(--muted); font-size: 12px; }
+tr.group th { background: #fff; border-bottom: 2px solid var(--line); padding-top: 18px;
+              font-size: 15px; }
+tr.group .count { color: var(--muted); font-weight: 400; font-size: 13px; margin-left: 8px; }
+.scroll { overflow-x: auto; }
 .bar { display: inline-block; width: 80px; height: 8px; background: var(--fail-bg);
        border-radius: 4px; overflow: hidden; vertical-align: middle; margin-left: 8px; }
 .bar > span { display: block; height: 100%; background: var(--held); }
-.figures { display: flex; flex-wrap: wrap; gap: 16px; margin: 12px 0; }
+.figures { display: flex; flex-wrap: wrap; gap: 16px; margin: 12px 0; align-items: flex-start; }
 figure { margin: 0; padding: 10px; border: 1px solid var(--line); border-radius: 6px;
          flex: 1 1 520px; max-width: 100%; }
 figure.broken { color: var(--fail); background: var(--fail-bg); }
@@ -158,15 +166,19 @@ def format_difference(check: Check) -> str:
     >>> format_difference(Check("q", "Table 2.6", 2.0, 2.01, 0.1))
     '+0.01 (+0.5 %)'
     """
+    absolute, relative = _difference_parts(check)
+    return f"{absolute} {relative}" if relative else absolute
+
+
+def _difference_parts(check: Check) -> tuple[str, str]:
     if isinstance(check.thesis, str) or isinstance(check.ours, str):
-        return ""
+        return "", ""
     thesis, ours = float(check.thesis), float(check.ours)
     if not (math.isfinite(thesis) and math.isfinite(ours)):
-        return ""
-    text = f"{ours - thesis:+.3g}"
-    if thesis != 0:
-        text += f" ({100 * (ours - thesis) / abs(thesis):+.3g} %)"
-    return text
+        return "", ""
+    absolute = f"{ours - thesis:+.3g}"
+    relative = f"({100 * (ours - thesis) / abs(thesis):+.2g} %)" if thesis != 0 else ""
+    return absolute, relative
 
 
 def format_tolerance(check: Check) -> str:
@@ -215,21 +227,23 @@ def render_index(outcomes: Sequence[StudyOutcome], info: ReportInfo) -> str:
         parts.append(_study_row(outcome))
     parts.append("</tbody></table>")
     parts.append("<h2>Thesis numbers beside ours</h2>")
-    parts.append(
-        '<table id="checks"><thead><tr><th>Study</th><th>Quantity</th><th>Source</th>'
-        "<th>Thesis</th><th>Ours</th><th>Difference</th><th>Tolerance</th><th>Verdict</th>"
-        "</tr></thead><tbody>"
-    )
+    parts.append(f'<div class="scroll"><table id="checks">{_CHECKS_HEAD}')
     for outcome in outcomes:
-        link = f'<a href="{_e(page_name(outcome.name))}">{_e(outcome.name)}</a>'
+        # One body per study, headed by a row naming it (class "group").
+        count = f"{outcome.held} / {outcome.total} hold" if outcome.ran else "failed"
+        parts.append(
+            f'<tbody><tr class="group"><th colspan="7"><a href="{_e(page_name(outcome.name))}">'
+            f"{_e(outcome.title)}</a> <span class=\"count\">§ {_e(outcome.section)} · "
+            f"{count}</span></th></tr>"
+        )
         if not outcome.ran:
             parts.append(
-                f'<tr class="error"><td>{link}</td><td colspan="6">{_e(outcome.error or "")}'
+                f'<tr class="error"><td colspan="6">{_e(outcome.error or "")}'
                 '</td><td class="status">failed</td></tr>'
             )
-        for check in outcome.checks:
-            parts.append(_check_row(check, first_cell=link))
-    parts.append("</tbody></table>")
+        parts.extend(_check_row(check) for check in outcome.checks)
+        parts.append("</tbody>")
+    parts.append("</table></div>")
     return _document("constrained-control: reproduction report", "".join(parts), info)
 
 
@@ -268,15 +282,11 @@ def render_study_page(
         f"{outcome.held} of {outcome.total} checks hold</div>"
     )
     notes = any(check.note for check in outcome.checks)  # a Note column only when used
+    head = _CHECKS_HEAD.replace("</tr>", "<th>Note</th></tr>") if notes else _CHECKS_HEAD
     parts.append("<h2>Thesis numbers beside ours</h2>")
-    parts.append(
-        '<table id="checks"><thead><tr><th>Quantity</th><th>Source</th><th>Thesis</th>'
-        "<th>Ours</th><th>Difference</th><th>Tolerance</th><th>Verdict</th>"
-        f"{'<th>Note</th>' if notes else ''}</tr></thead><tbody>"
-    )
-    for check in outcome.checks:
-        parts.append(_check_row(check, note=notes))
-    parts.append("</tbody></table>")
+    parts.append(f'<div class="scroll"><table id="checks">{head}<tbody>')
+    parts.extend(_check_row(check, note=notes) for check in outcome.checks)
+    parts.append("</tbody></table></div>")
     if figures:
         parts.append('<h2>Figures</h2><div class="figures">')
         parts.extend(_figure(figure) for figure in figures)
@@ -333,15 +343,27 @@ def _study_row(outcome: StudyOutcome) -> str:
     )
 
 
-def _check_row(check: Check, first_cell: str = "", note: bool = False) -> str:
+_CHECKS_HEAD = (
+    "<thead><tr><th>Quantity</th><th>Source</th><th>Thesis</th><th>Ours</th>"
+    "<th>Difference</th><th>Tolerance</th><th>Verdict</th></tr></thead>"
+)
+
+
+def _value_cell(value: object) -> str:
+    kind = "text" if isinstance(value, str) else "num"  # rankings, verdicts: wrap, align left
+    return f'<td class="{kind}">{_e(format_value(value))}</td>'
+
+
+def _check_row(check: Check, note: bool = False) -> str:
     holds = check.holds
-    cells = [f"<td>{first_cell}</td>"] if first_cell else []
-    cells += [
-        f"<td>{_e(check.quantity)}</td>",
-        f"<td>{_e(check.source)}</td>",
-        f'<td class="num">{_e(format_value(check.thesis))}</td>',
-        f'<td class="num">{_e(format_value(check.ours))}</td>',
-        f'<td class="num">{_e(format_difference(check))}</td>',
+    absolute, relative = _difference_parts(check)
+    relative_span = f'<span class="relative">{_e(relative)}</span>' if relative else ""
+    cells = [
+        f'<td class="quantity">{_e(check.quantity)}</td>',
+        f'<td class="source">{_e(check.source)}</td>',
+        _value_cell(check.thesis),
+        _value_cell(check.ours),
+        f'<td class="num">{_e(absolute)}{relative_span}</td>',
         f'<td class="num">{_e(format_tolerance(check))}</td>',
         f'<td class="status">{"holds" if holds else "does not hold"}</td>',
     ]
