@@ -142,10 +142,16 @@ def scaled_gain(
     lam = float(factor)
     if not np.isfinite(lam) or lam <= 0:
         raise InvalidArgumentError("factor", "a finite scaling factor > 0", factor)
-    if _check_scaling(scaling) == "linear":
-        return L / lam
     a = _coefficients(coefficients, L.size)
-    power = lam ** scaling_exponents(L.size)
+    return _scaled(L, a, lam, _check_scaling(scaling), scaling_exponents(L.size))
+
+
+def _scaled(L: FloatArray, a: FloatArray, lam: float, scaling: str, exponents: FloatArray
+            ) -> FloatArray:
+    """:func:`scaled_gain` without validation (the controller's per-sample path)."""
+    if scaling == "linear":
+        return L / lam
+    power = lam**exponents
     # (2.169) l_i(lambda) = ((1 - lambda^(n-i+1)) a_i + l_i) / lambda^(n-i+1); a = 0 gives (2.164)
     return ((1.0 - power) * a + L) / power
 
@@ -169,7 +175,8 @@ def closed_loop_poles(
     Returns
     -------
     numpy.ndarray, complex, shape (m, n)
-        Roots of ``s^n + sum_i (a_i + l_i(lambda)) s^(i-1)``, sorted by real part.
+        Eigenvalues of ``A - B L(lambda)``, i.e. roots of
+        ``s^n + sum_i (a_i + l_i(lambda)) s^(i-1)``, sorted by real part.
 
     Examples
     --------
@@ -179,14 +186,24 @@ def closed_loop_poles(
            [-0.5, -0.5]])
     """
     L = as_vector(gain, "gain")
-    a = _coefficients(coefficients, L.size)
+    n = L.size
+    a = _coefficients(coefficients, n)
     lambdas = as_vector(factors, "factors")
-    poles = np.empty((lambdas.size, L.size), dtype=complex)
-    for k, lam in enumerate(lambdas):
-        c = a + scaled_gain(L, lam, a, scaling)
-        roots = np.roots(np.concatenate(([1.0], c[::-1])))
-        poles[k] = roots[np.argsort(roots.real, kind="stable")]
-    return poles
+    if np.any(lambdas <= 0):
+        raise InvalidArgumentError("factors", "scaling factors > 0", lambdas)
+    kind = _check_scaling(scaling)
+    if kind == "linear":
+        gains = L[None, :] / lambdas[:, None]
+    else:
+        power = lambdas[:, None] ** scaling_exponents(n)[None, :]
+        gains = ((1.0 - power) * a[None, :] + L[None, :]) / power  # (2.169)
+    # stacked closed-loop companion matrices A - B L(lambda): last row -(a + L(lambda))
+    stack = np.zeros((lambdas.size, n, n))
+    stack[:, :-1, 1:] = np.eye(n - 1)
+    stack[:, -1, :] = -(a[None, :] + gains)
+    poles = np.linalg.eigvals(stack).astype(complex)
+    order = np.argsort(poles.real, axis=1, kind="stable")
+    return np.take_along_axis(poles, order, axis=1)
 
 
 def linear_scaling_stability_limit(
@@ -230,7 +247,7 @@ def linear_scaling_stability_limit(
     if abscissa(1.0) >= 0:
         raise InvalidArgumentError("gain", "a gain that stabilizes the plant (lambda = 1)", L)
     grid = np.geomspace(1.0, max(top, 1.0 + 1e-9), 4001)
-    values = np.array([abscissa(lam) for lam in grid])
+    values = closed_loop_poles(L, grid, a, "linear").real.max(axis=1)
     crossing = np.flatnonzero(values >= 0)
     if crossing.size == 0:
         return float("inf")
@@ -360,6 +377,7 @@ class GainSchedulingController(Controller):
         self.input_size = 1
         self.reference_size = 1
         self.measurement_size = self.gain.size
+        self._exponents = scaling_exponents(self.gain.size)
         nominal = closed_loop_poles(self.gain, [1.0], self.coefficients)[0]
         if np.max(nominal.real) >= 0:
             raise InvalidArgumentError(
@@ -382,9 +400,9 @@ class GainSchedulingController(Controller):
         error = self._measurement(y).copy()
         error[0] -= reference
         lam = float(np.asarray(state, dtype=float)[0])
+        gain = _scaled(self.gain, self.coefficients, lam, self.scaling, self._exponents)
         # u = a_1 r - L(lambda) (x - x_ref), (2.164)/(2.169)
-        u = self.coefficients[0] * reference - self.scheduled_gain(lam) @ error
-        return np.array([u])
+        return np.array([self.coefficients[0] * reference - gain @ error])
 
     def update(self, state: Any, r: Any, y: Any, u_applied: Any) -> FloatArray:
         lam = float(np.asarray(state, dtype=float)[0])
