@@ -236,3 +236,18 @@ def test_module_entry_point_exit_code_and_one_line_error():
     assert completed.returncode == 2
     lines = completed.stderr.strip().splitlines()
     assert len(lines) == 1 and "unknown study 'no_such_study'" in lines[0]
+
+
+def test_interrupt_exits_130_and_keeps_the_previous_report(fake_registry, tmp_path, monkeypatch,
+                                                           capsys):
+    out = tmp_path / "report"
+    assert cli.main(["reproduce", "fake_ok", "--out", str(out)]) == 0
+    before = (out / "results.json").read_bytes()
+
+    def interrupted(quick: bool = False) -> StudyResult:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sys.modules["fake_studies_fake_off"], "run", interrupted)
+    assert cli.main(["reproduce", "fake_ok", "fake_off", "--out", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert (out / "results.json").read_bytes() == before

@@ -50,6 +50,7 @@ from constrained_control.studies import registry
 
 PROGRAM = "constrained-control"
 DEFAULT_OUT = Path("constrained-control-report")
+INTERRUPTED = 130
 
 app = typer.Typer(
     name=PROGRAM,
@@ -272,8 +273,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(getattr(error, "exit_code", 1))
     except (typer.Abort, KeyboardInterrupt):
         typer.echo(f"{PROGRAM}: interrupted", err=True)
-        return 130
-    return result if isinstance(result, int) else 0
+        return INTERRUPTED
+    code = result if isinstance(result, int) else 0
+    if code == INTERRUPTED:  # Typer turns KeyboardInterrupt into exit code 130, silently
+        typer.echo(f"{PROGRAM}: interrupted", err=True)
+    return code
 
 
 if __name__ == "__main__":
