@@ -223,6 +223,13 @@ class MPCProblem:
         constraints: Any = (),
         preview: bool = False,
     ) -> None:
+        self._settings = {
+            "model": model, "horizon": horizon, "control_horizon": control_horizon,
+            "first": first, "sample_time": sample_time, "output_weight": output_weight,
+            "move_weight": move_weight, "input_weight": input_weight,
+            "integral_weight": integral_weight, "integral": integral, "delta_input": delta_input,
+            "preview": preview,
+        }
         sys = model if isinstance(model, StateSpace) else as_statespace(model)
         if not sys.timebase.is_discrete:
             if sample_time is None:
@@ -274,6 +281,10 @@ class MPCProblem:
         Hm = self.qp.H[:nv, :nv]
         self.unconstrained_gain: Any = -np.linalg.solve(Hm, self.qp.f_parameter[:nv])
         self.unconstrained_offset: Any = -np.linalg.solve(Hm, self.qp.f_constant[:nv])
+
+    def unconstrained(self) -> MPCProblem:
+        """The same problem without any constraint (the unconstrained twin's problem)."""
+        return MPCProblem(**self._settings)
 
     # -- sizes and the parameter vector ----------------------------------------------------------
     @property

@@ -1,0 +1,361 @@
+"""The constrained predictive controller: an :class:`MPCProblem` solved on line, as a Controller.
+
+At each sample the controller (Section 2.3, Fig 2.8)
+
+1. corrects its state estimate with the measurement (current-estimator form of an observer)::
+
+       x(k|k) = x(k|k-1) + L (y(k) - C x(k|k-1))
+
+2. builds the parameter vector ``p = [x(k|k); z(k); u(k-1); r(k..k+N2)]`` and solves the QP
+   of :class:`~constrained_control.mpc.problem.MPCProblem` warm-started from the shifted previous
+   solution and active set;
+3. applies the first move (receding horizon) after projecting it onto the actuator's
+   magnitude and rate limits;
+4. in :meth:`update`, with the input that was really applied, propagates the estimate
+   ``x(k+1|k) = A x(k|k) + B u_applied(k)`` and the integral state
+   ``z(k+1) = z(k) + r(k) - y(k)`` (Section 2.6.3).
+
+The infeasibility policy (``docs/infeasibility.md``), one clause per line:
+
+* the command always respects the actuator's hard magnitude and rate limits (it is projected);
+* infeasible with hard output constraints: the same QP with every output constraint softened
+  (exact L1 plus quadratic penalty) is solved instead, and ``info`` says ``softened``;
+* solver failure or iteration cap: the previous plan shifted one sample, projected onto the
+  limits, is applied (``fallback``); without a previous plan the last input is held;
+* status, iterations and active set go to :meth:`info`;
+* nothing raises inside a running loop (a solver exception becomes a status);
+* a non-finite measurement holds the last command, skips the estimator correction and the
+  integration, and ``info`` says ``measurement_finite: False``.
+
+Examples
+--------
+>>> import numpy as np
+>>> from constrained_control.core.actuator import Actuator
+>>> from constrained_control.core.timebase import Discrete
+>>> from constrained_control.lti.statespace import StateSpace
+>>> from constrained_control.mpc.problem import MPCProblem
+>>> from constrained_control.mpc.controller import PredictiveController
+>>> model = StateSpace([[0.9]], [[0.1]], [[1.0]], None, Discrete(1.0))
+>>> problem = MPCProblem(model, horizon=20, move_weight=0.1, integral=True,
+...                      integral_weight=0.01, actuator=Actuator(0.0, 1.0, rate_upper=0.2))
+>>> ctrl = PredictiveController(problem)
+>>> state = ctrl.initial_state([0.5], [0.0])
+>>> ctrl.output(state, [0.5], [0.0])
+array([0.2])
+>>> ctrl.info(ctrl.update(state, [0.5], [0.0], [0.2]))["status"]
+'optimal'
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from constrained_control.core.controller import Controller
+from constrained_control.core.errors import ArgumentTypeError, DimensionError
+from constrained_control.core.validation import FloatArray, as_matrix
+from constrained_control.mpc.problem import DenseQP, MPCProblem
+from constrained_control.mpc.solvers import QPSolution, QPSolver, WarmStart, make_solver
+
+
+@dataclass(frozen=True, eq=False)
+class MPCState:
+    """The state of a :class:`PredictiveController` (a value: one controller serves many runs).
+
+    Attributes
+    ----------
+    x_hat : numpy.ndarray
+        Plant-state estimate ``x(k|k-1)``.
+    z : numpy.ndarray
+        Integral state ``z(k)`` (empty without the integral augmentation).
+    u_prev : numpy.ndarray
+        Input applied at the previous sample ``u(k-1)``.
+    plan : numpy.ndarray or None
+        The previous QP solution shifted one sample (warm start and fallback plan).
+    warm : WarmStart or None
+        The shifted active set (of the QP named in ``warm_qp``).
+    warm_qp : str
+        ``"hard"`` or ``"softened"``.
+    report : dict
+        Diagnostics of the solve behind the last applied command (see :meth:`info`).
+    """
+
+    x_hat: FloatArray
+    z: FloatArray
+    u_prev: FloatArray
+    plan: FloatArray | None = None
+    warm: WarmStart | None = None
+    warm_qp: str = "hard"
+    report: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class _Decision:
+    command: FloatArray
+    x_filtered: FloatArray
+    moves: FloatArray | None
+    solution: QPSolution | None
+    qp_name: str
+    report: dict[str, Any]
+
+
+def _kalman_gain(A: FloatArray, C: FloatArray, process: FloatArray, noise: FloatArray) -> Any:
+    # Steady-state Kalman filter (current-estimator form): P from the filter Riccati equation,
+    # L = P C' (C P C' + R)^-1.
+    P = scipy.linalg.solve_discrete_are(A.T, C.T, process, noise)
+    return P @ C.T @ np.linalg.inv(C @ P @ C.T + noise)
+
+
+def _placed_gain(A: FloatArray, C: FloatArray, poles: Any) -> Any:
+    # Predictor gain Lp with eig(A - Lp C) = poles; the current-estimator gain is L = A^-1 Lp.
+    import control
+
+    poles = np.asarray(poles, dtype=complex if np.iscomplexobj(poles) else float)
+    if C.shape[0] == 1:
+        Lp = np.asarray(control.acker(A.T, C.T, poles)).reshape(1, -1).T
+    else:
+        Lp = np.asarray(control.place(A.T, C.T, poles)).T
+    return np.linalg.solve(A, Lp)
+
+
+class PredictiveController(Controller):
+    """Constrained predictive controller implementing the controller contract.
+
+    Parameters
+    ----------
+    problem : MPCProblem
+        The problem description (model, horizons, weights, constraints, actuator).
+    solver : {"daqp", "osqp"} or callable
+        QP backend, or a factory ``qp -> QPSolver`` (e.g. a failing solver in tests).
+    observer_gain : array_like, optional
+        Current-estimator gain ``L``, shape ``(n, p)``.
+    observer_poles : array_like, optional
+        Discrete-time poles of the estimator error ``eig(A - A L C)``; used when
+        ``observer_gain`` is not given.
+    process_noise, measurement_noise : float or array_like
+        Covariances of the default steady-state Kalman gain (used when neither of the above is
+        given); defaults ``I`` and ``I``.
+
+    Examples
+    --------
+    >>> from constrained_control.core.timebase import Discrete
+    >>> from constrained_control.lti.statespace import StateSpace
+    >>> problem = MPCProblem(StateSpace([[0.5]], [[1.0]], [[1.0]], None, Discrete(1.0)), 5,
+    ...                      move_weight=1.0)
+    >>> PredictiveController(problem, solver="osqp").solver_name
+    'osqp'
+    """
+
+    def __init__(
+        self,
+        problem: MPCProblem,
+        solver: Any = "daqp",
+        *,
+        observer_gain: Any = None,
+        observer_poles: Any = None,
+        process_noise: Any = 1.0,
+        measurement_noise: Any = 1.0,
+    ) -> None:
+        if not isinstance(problem, MPCProblem):
+            raise ArgumentTypeError("problem", "an MPCProblem", problem)
+        self.problem = problem
+        model = problem.model
+        self.input_size = model.n_inputs
+        self.reference_size = model.n_outputs
+        self.measurement_size = model.n_outputs
+        self.sample_time = problem.sample_time
+        self.preview = problem.horizon if problem.preview else 0
+        self.actuator = problem.actuator
+        self._A = np.asarray(model.A)
+        self._B = np.asarray(model.B)
+        self._C = np.asarray(model.C)
+        n, p = model.n_states, model.n_outputs
+        if observer_gain is not None:
+            self.observer_gain = as_matrix(observer_gain, "observer_gain", n, p)
+        elif observer_poles is not None:
+            poles = np.atleast_1d(observer_poles)
+            if poles.size != n:
+                raise DimensionError("observer_poles", f"({n},)", poles.shape)
+            self.observer_gain = _placed_gain(self._A, self._C, poles)
+        else:
+            W = np.eye(n) * process_noise if np.ndim(process_noise) == 0 else process_noise
+            V = measurement_noise
+            if np.ndim(V) == 0:
+                V = np.eye(p) * measurement_noise
+            self.observer_gain = _kalman_gain(self._A, self._C, as_matrix(W, "process_noise", n, n),
+                                              as_matrix(V, "measurement_noise", p, p))
+        self._solver: QPSolver = make_solver(solver, problem.qp)
+        self.solver_name = self._solver.name
+        self._softened_solver: QPSolver | None = (
+            make_solver(solver, problem.softened_qp) if problem.softened_qp is not None else None
+        )
+        self._memo: tuple[Any, FloatArray, FloatArray, _Decision] | None = None
+        self._options = {"solver": solver, "observer_gain": self.observer_gain}
+
+    def unconstrained(self) -> PredictiveController:
+        """The unconstrained twin: the same criterion and estimator, no constraints.
+
+        The simulator's ``simulate_unconstrained`` uses it (the thesis's index (2.190)
+        compares with the unconstrained response).
+        """
+        return PredictiveController(self.problem.unconstrained(), **self._options)
+
+    # -- the contract ----------------------------------------------------------------------------
+    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> MPCState:
+        """The first state: steady-state estimate matching ``y0``, ``z = 0``, ``u(k-1) = u0``.
+
+        With ``u0`` given the first command starts from ``u0`` within the rate limit (the
+        optimizer chooses the move; it is not forced to equal ``u0``). Without ``u0`` the
+        previous input is taken as ``0`` projected onto the magnitude limits.
+        """
+        y = self._measurement(y0)
+        n = self._A.shape[0]
+        x_hat = np.zeros(n)
+        if np.all(np.isfinite(y)) and np.any(y):
+            try:
+                # steady state x = (I - A)^-1 B u with C x = y0
+                gain = np.linalg.solve(np.eye(n) - self._A, self._B)
+                u_ss = np.linalg.lstsq(self._C @ gain, y, rcond=None)[0]
+                x_hat = gain @ u_ss
+            except np.linalg.LinAlgError:
+                x_hat = np.linalg.pinv(self._C) @ y
+        if u0 is None:
+            u_prev = np.zeros(self.input_size)
+            if self.actuator is not None:
+                u_prev = self.actuator.saturate(u_prev)
+        else:
+            u_prev = self._input(u0, "u0")
+        z = np.zeros(self.problem.augmented.n_integral)
+        return MPCState(x_hat=x_hat, z=z, u_prev=u_prev, report={"status": "not_started"})
+
+    def output(self, state: MPCState, r: Any, y: Any) -> FloatArray:
+        """The command for this sample (pure: calling it twice gives the same result)."""
+        return self._decide(state, r, y).command.copy()
+
+    def update(self, state: MPCState, r: Any, y: Any, u_applied: Any) -> MPCState:
+        """Advance the estimate, the integral state and the warm start with ``u_applied``."""
+        decision = self._decide(state, r, y)
+        u = self._input(u_applied)
+        if not np.all(np.isfinite(u)):
+            u = decision.command
+        x_next = self._A @ decision.x_filtered + self._B @ u
+        measured = self._measurement(y)
+        z = state.z
+        if state.z.size and np.all(np.isfinite(measured)):
+            refs = self._reference(r)
+            r_now = refs[0] if refs.ndim == 2 else refs
+            z = state.z + r_now - measured  # z(k+1) = z(k) + r(k) - y(k)
+        plan, warm = state.plan, state.warm
+        if decision.moves is not None:
+            plan = self.problem.shift_moves(decision.moves)
+            qp = self.problem.qp if decision.qp_name == "hard" else self.problem.softened_qp
+            if decision.solution is not None and decision.solution.success and qp is not None:
+                warm = _shift_warm(qp, decision.solution, plan)
+            else:
+                warm = None
+        report = dict(decision.report)
+        report["u_applied_differs"] = bool(np.any(np.abs(u - decision.command) > 1e-9))
+        return MPCState(x_hat=x_next, z=z, u_prev=u, plan=plan, warm=warm,
+                        warm_qp=decision.qp_name, report=report)
+
+    def info(self, state: MPCState) -> dict[str, Any]:
+        """Diagnostics of the solve behind the last command.
+
+        Keys: ``status`` (solver status of the QP whose solution was applied, or
+        ``"held"``), ``iterations``, ``active_set`` (indices of the active general rows, then
+        ``n_rows + j`` for an active bound on variable ``j``),
+        ``n_active``, ``softened`` (output constraints were softened), ``fallback`` (the shifted
+        previous plan was applied), ``measurement_finite``, ``max_slack``, ``solver``.
+        """
+        return dict(state.report)
+
+    # -- internals -------------------------------------------------------------------------------
+    def _project(self, u: FloatArray, u_prev: FloatArray) -> FloatArray:
+        if self.actuator is None:
+            return u
+        lower, upper = self.actuator.rate_bounds(u_prev, self.sample_time)
+        return np.clip(u, lower, upper)
+
+    def _decide(self, state: MPCState, r: Any, y: Any) -> _Decision:
+        memo = self._memo
+        y_arr = self._measurement(y)
+        r_arr = self._reference(r)
+        if (memo is not None and memo[0] is state and np.array_equal(memo[1], r_arr)
+                and np.array_equal(memo[2], y_arr, equal_nan=True)):
+            return memo[3]
+        decision = self._compute(state, r_arr, y_arr)
+        self._memo = (state, r_arr, y_arr, decision)
+        return decision
+
+    def _compute(self, state: MPCState, refs: FloatArray, y: FloatArray) -> _Decision:
+        base = {"solver": self.solver_name, "iterations": 0, "active_set": (), "n_active": 0,
+                "softened": False, "fallback": False, "measurement_finite": True,
+                "max_slack": 0.0}
+        if not np.all(np.isfinite(y)) or not np.all(np.isfinite(refs)):
+            # Hold the last command; no estimator correction, no integration.
+            base.update(status="held", measurement_finite=bool(np.all(np.isfinite(y))))
+            held = self._project(state.u_prev, state.u_prev)
+            return _Decision(held, state.x_hat, None, None, "hard", base)
+        x_filtered = state.x_hat + self.observer_gain @ (y - self._C @ state.x_hat)
+        problem = self.problem
+        p = problem.parameters(x_filtered, state.z, state.u_prev, refs)
+        warm_hard = state.warm if state.warm_qp == "hard" else None
+        solution = self._solve(self._solver, problem.qp, p, warm_hard, state.plan)
+        qp_name = "hard"
+        if (solution.status == "infeasible" and self._softened_solver is not None
+                and problem.softened_qp is not None):
+            warm_soft = state.warm if state.warm_qp == "softened" else None
+            soft = self._solve(self._softened_solver, problem.softened_qp, p, warm_soft, None)
+            base["softened"] = True
+            solution, qp_name = soft, "softened"
+        base["status"] = solution.status
+        base["iterations"] = solution.iterations
+        if solution.success:
+            moves = solution.x
+            rows = solution.active_rows.size
+            active = np.concatenate([np.flatnonzero(solution.active_rows),
+                                     rows + np.flatnonzero(solution.active_bounds)])
+            base["active_set"] = tuple(int(i) for i in active)
+            base["n_active"] = int(active.size)
+            qp = problem.qp if qp_name == "hard" else problem.softened_qp
+            if qp is not None and qp.n_slack:
+                base["max_slack"] = float(np.max(moves[qp.n_moves :]))
+            command = problem.first_input(moves, p)
+        elif state.plan is not None:
+            base["fallback"] = True
+            moves = state.plan
+            command = problem.first_input(moves, p)
+        else:
+            base["fallback"] = True
+            moves = None
+            command = state.u_prev
+        command = self._project(np.asarray(command, dtype=float), state.u_prev)
+        return _Decision(command, x_filtered, moves, solution, qp_name, base)
+
+    @staticmethod
+    def _solve(solver: QPSolver, qp: DenseQP, p: FloatArray, warm: WarmStart | None,
+               plan: FloatArray | None) -> QPSolution:
+        f, lower, upper = qp.vectors(p)
+        if warm is None and plan is not None and plan.size == qp.n_variables:
+            warm = WarmStart(x=plan)
+        try:
+            solution = solver.solve(f, lower, upper, warm)
+            if not solution.success and solution.status != "infeasible" and warm is not None:
+                # a warm start the solver could not use (e.g. a dependent active set): go cold
+                solution = solver.solve(f, lower, upper, None)
+            return solution
+        except Exception as exc:  # a backend that raises is reported, never propagated
+            n, m = qp.n_variables, qp.A.shape[0]
+            return QPSolution(np.full(n, np.nan), f"failed: {type(exc).__name__}: {exc}", 0,
+                              np.zeros(n, np.int8), np.zeros(m, np.int8), solver.name)
+
+
+def _shift_warm(qp: DenseQP, solution: QPSolution, plan: FloatArray) -> WarmStart:
+    # The constraint active at stage s + 1 at the previous sample is guessed active at stage s.
+    rows = np.where(qp.row_shift >= 0, solution.active_rows[np.maximum(qp.row_shift, 0)], 0)
+    bounds = np.where(qp.variable_shift >= 0,
+                      solution.active_bounds[np.maximum(qp.variable_shift, 0)], 0)
+    return WarmStart(x=plan, active_bounds=bounds.astype(np.int8), active_rows=rows.astype(np.int8))
