@@ -56,6 +56,7 @@ _ENTRIES = [
         "constrained_control.studies.double_tank_pole_placement",
     ),
     StudyInfo("gain_scheduling", "Gain scheduling of a saturated integrator chain (Figs 2.13-2.19)", "2.4.2", "constrained_control.studies.gain_scheduling"),  # noqa: E501
+    StudyInfo("rescaling", "Dynamic rescaling with an adaptive Lyapunov level (Fig 2.12)", "2.4.1", "constrained_control.studies.rescaling"),  # noqa: E501
 ]
 
 STUDIES: dict[str, StudyInfo] = {entry.name: entry for entry in _ENTRIES}
