@@ -251,3 +251,66 @@ def test_interrupt_exits_130_and_keeps_the_previous_report(fake_registry, tmp_pa
     assert cli.main(["reproduce", "fake_ok", "fake_off", "--out", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err
     assert (out / "results.json").read_bytes() == before
+
+
+# --- bench -------------------------------------------------------------------------------
+
+BENCH_ROW = {"name": "simulator", "case": "double tank", "metric": "seconds per run",
+             "ours": 0.25, "peers": {"python-control": 2.5}, "ratio_to": {"python-control": 10.0},
+             "note": "fake"}
+
+
+def _bench_folder(tmp_path: Path) -> Path:
+    """A benchmarks/ folder with a good script, a second good one and a failing one."""
+    folder = tmp_path / "benchmarks"
+    folder.mkdir()
+    writer_script = (
+        "import argparse, json\n"
+        "parser = argparse.ArgumentParser(); parser.add_argument('--json')\n"
+        "args = parser.parse_args()\n"
+        "rows = {rows!r}\n"
+        "json.dump({{'benchmarks': rows}}, open(args.json, 'w'))\n"
+    )
+    second = dict(BENCH_ROW, name="mpc", case="QP", ours=0.5, peers={"cvxpy": 1.0, "osqp": 0.75},
+                  ratio_to={"cvxpy": 2.0, "osqp": 1.5})
+    (folder / "bench_simulator.py").write_text(writer_script.format(rows=[BENCH_ROW]))
+    (folder / "bench_mpc.py").write_text(writer_script.format(rows=[second]))
+    (folder / "bench_broken.py").write_text("raise SystemExit('trajectories differ')\n")
+    return folder
+
+
+def test_bench_merges_the_scripts_json(tmp_path, capsys):
+    folder = _bench_folder(tmp_path)
+    merged = tmp_path / "out" / "bench.json"
+    arguments = ["bench", "simulator", "mpc", "--benchmarks", str(folder), "--json", str(merged)]
+    assert cli.main(arguments) == 0
+    document = json.loads(merged.read_text(encoding="utf-8"))
+    assert document == {"benchmarks": [
+        BENCH_ROW,
+        dict(BENCH_ROW, name="mpc", case="QP", ours=0.5, peers={"cvxpy": 1.0, "osqp": 0.75},
+             ratio_to={"cvxpy": 2.0, "osqp": 1.5}),
+    ]}
+    stdout = capsys.readouterr().out
+    assert "10x" in stdout and "1.5x" in stdout
+
+
+def test_bench_reports_a_failing_script_and_exits_1(tmp_path, capsys):
+    folder = _bench_folder(tmp_path)
+    merged = tmp_path / "bench.json"
+    assert cli.main(["bench", "--benchmarks", str(folder), "--json", str(merged)]) == 1
+    document = json.loads(merged.read_text(encoding="utf-8"))
+    assert [row["name"] for row in document["benchmarks"]] == ["mpc", "simulator"]
+    assert document["failed"] == [{"name": "broken",
+                                   "error": "exit status 1: trajectories differ"}]
+    assert "failed" in capsys.readouterr().err
+
+
+def test_bench_bad_input_exits_2(tmp_path, capsys):
+    folder = _bench_folder(tmp_path)
+    assert cli.main(["bench", "nope", "--benchmarks", str(folder)]) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line == ("constrained-control: error: unknown benchmark 'nope'; "
+                    "valid names: broken, mpc, simulator")
+    assert cli.main(["bench", "--benchmarks", str(tmp_path / "missing")]) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert "--benchmarks: expected a folder of bench_<name>.py scripts" in line

@@ -8,10 +8,14 @@ Commands
     (default ``constrained-control-report``).
 ``constrained-control list``
     The registered studies with their thesis sections.
+``constrained-control bench [NAME ...] [--json FILE] [--benchmarks DIR]``
+    Run the benchmark scripts ``benchmarks/bench_<name>.py`` of a source checkout and merge
+    their results into ``{"benchmarks": [...]}``.
 
-Exit codes: 0 when every study ran and every check holds; 1 when a study failed or a check
-does not hold; 2 on bad input (unknown study, unusable ``--out``, bad option), reported in one
-line without a traceback; 130 when interrupted.
+Exit codes: 0 success (``reproduce``: every study ran and every check holds; ``bench``: every
+benchmark ran); 1 a study or benchmark failed, or a check does not hold; 2 bad input (unknown
+name, unusable ``--out``, bad option), reported in one line without a traceback; 130 when
+interrupted.
 
 Examples
 --------
@@ -23,11 +27,13 @@ constrained-control ...
 from __future__ import annotations
 
 import importlib.util
+import json
+import os
 import sys
 from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -43,6 +49,12 @@ from rich.progress import (
 from rich.table import Table
 
 from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.report.benchmarks import (
+    BenchmarkOutcome,
+    benchmarks_document,
+    discover,
+    run_benchmark,
+)
 from constrained_control.report.html import ReportInfo
 from constrained_control.report.outcome import StudyOutcome, run_outcome
 from constrained_control.report.writer import check_output_folder, write_report
@@ -50,6 +62,7 @@ from constrained_control.studies import registry
 
 PROGRAM = "constrained-control"
 DEFAULT_OUT = Path("constrained-control-report")
+DEFAULT_BENCHMARKS = Path("benchmarks")
 INTERRUPTED = 130
 
 app = typer.Typer(
@@ -193,6 +206,110 @@ def reproduce(
     stdout.print(f"Report: {folder / 'index.html'}", highlight=False, soft_wrap=True)
     if not all(outcome.all_held for outcome in outcomes):
         raise typer.Exit(1)
+
+
+@app.command()
+def bench(
+    names: Annotated[
+        list[str] | None,
+        typer.Argument(metavar="NAME", show_default=False,
+                       help="Benchmarks to run (bench_NAME.py); all by default."),
+    ] = None,
+    json_file: Annotated[
+        Path | None,
+        typer.Option("--json", metavar="FILE", show_default=False,
+                     help="Write the merged results as JSON to FILE."),
+    ] = None,
+    folder: Annotated[
+        Path,
+        typer.Option("--benchmarks", metavar="DIR",
+                     help="Folder of the bench_NAME.py scripts (of a source checkout)."),
+    ] = DEFAULT_BENCHMARKS,
+) -> None:
+    """Run the side-by-side benchmarks and merge their results ({"benchmarks": [...]}).
+
+    Exit codes: 0 every benchmark ran; 1 one failed; 2 bad input.
+    """
+    try:
+        scripts = discover(folder)
+    except InvalidArgumentError as error:
+        raise UsageError(f"--benchmarks: expected {error.expected}, got '{folder}'") from None
+    valid = ", ".join(scripts) if scripts else f"(none: no bench_*.py in {folder})"
+    for name in names or []:
+        if name not in scripts:
+            raise UsageError(f"unknown benchmark {name!r}; valid names: {valid}")
+    selected = list(dict.fromkeys(names)) if names else list(scripts)
+    if not selected:
+        raise UsageError(f"nothing to run: no bench_*.py in {folder}")
+    if json_file is not None and json_file.is_dir():
+        raise UsageError(f"--json: expected a file name, got the folder '{json_file}'")
+    console = Console(stderr=True)
+    outcomes: list[BenchmarkOutcome] = []
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                  MofNCompleteColumn(), TimeElapsedColumn(), console=console) as progress:
+        task = progress.add_task("benchmarks", total=len(selected))
+        for name in selected:
+            progress.update(task, description=f"running bench_{name}.py")
+            outcome = run_benchmark(name, scripts[name])
+            outcomes.append(outcome)
+            mark = "[green]✓[/]" if outcome.ran else "[red]✗[/]"
+            detail = (f"{len(outcome.rows)} rows" if outcome.ran
+                      else f"failed: {escape(outcome.error or '')}")
+            progress.console.print(f"{mark} {escape(name)}: {detail} ({outcome.seconds:.1f} s)",
+                                   highlight=False)
+            progress.advance(task)
+        progress.update(task, description="benchmarks")
+    Console().print(_benchmark_table(outcomes))
+    if json_file is not None:
+        _write_json(json_file, benchmarks_document(outcomes))
+        Console().print(f"Results: {json_file}", highlight=False, soft_wrap=True)
+    if not all(outcome.ran for outcome in outcomes):
+        raise typer.Exit(1)
+
+
+def _benchmark_table(outcomes: Sequence[BenchmarkOutcome]) -> Table:
+    table = Table(title="Benchmarks (peer time / ours: above 1 means we are faster)")
+    for column in ("Benchmark", "Case", "Metric", "Ours", "Peer", "Peer / ours"):
+        table.add_column(column, justify="right" if column in ("Ours", "Peer / ours") else
+                         "left")
+    for outcome in outcomes:
+        if not outcome.ran:
+            table.add_row(escape(outcome.name), f"[red]failed: {escape(outcome.error or '')}[/]",
+                          "", "", "", "")
+            continue
+        for row in outcome.rows:
+            peers = list(row["ratio_to"]) or [""]
+            for index, peer in enumerate(peers):
+                ratio = row["ratio_to"].get(peer)
+                table.add_row(
+                    escape(str(row["name"])) if index == 0 else "",
+                    escape(str(row["case"])) if index == 0 else "",
+                    escape(str(row["metric"])) if index == 0 else "",
+                    _number(row["ours"]) if index == 0 else "",
+                    escape(str(peer)),
+                    f"{_number(ratio)}x" if ratio is not None else "",
+                )
+    return table
+
+
+def _number(value: object) -> str:
+    try:
+        return f"{float(value):.3g}"  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return escape(str(value))
+
+
+def _write_json(path: Path, document: dict[str, Any]) -> None:
+    """Write JSON through a temporary sibling and a rename: never a half-written file."""
+    path = path.expanduser()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        temporary.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n",
+                             encoding="utf-8")
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 @app.command("list")
