@@ -149,3 +149,58 @@ def test_table_2_6_full_experiment() -> None:
     np.testing.assert_allclose(result.normed.loc[MIN_ROW, list(WINDOWS)].to_numpy(dtype=float),
                                MIN_I, atol=2e-4)
     assert result.ranking == ["Ms", "Ma", "Mh", "Mk", NO_AWBT]
+
+
+def pole_placement_controller() -> TwoDofController:
+    """DETAILS.md 1.7, (2.194)-(2.197), observable canonical realization of R u = T r - S y."""
+    alpha, beta = 0.015, 0.05
+    a1, a2 = 2 * 0.2549, 0.2549**2
+    a3, a4 = 2 * 0.0257, 0.0257**2 + 0.0386**2
+    ab = alpha * beta
+    r1 = a1 + a3 - 2 * alpha                                                   # (2.194)
+    s2 = a2 * a4 / ab                                                          # (2.195)
+    s1 = (-alpha**2 * (a1 + a3) + 2 * alpha**3 + a2 * a3 + a1 * a4) / ab       # (2.196)
+    s0 = (a1 * a3 - 2 * alpha * (a1 + a3) + 3 * alpha**2 + a2 + a4) / ab       # (2.197)
+    t0, t1, t2 = a4 / ab, a4 / ab * a1, a4 / ab * a2
+    return TwoDofController(F=[[-r1, 1.0], [0.0, 0.0]], H=[[1.0, 0.0]],
+                            Gr=[[t1 - t0 * r1], [t2]], Gy=[[s1 - s0 * r1], [s2]],
+                            Jr=[[t0]], Jy=[[s0]])
+
+
+# Table 2.9 as printed; Mc is the DETAILS.md 1.7 reconstruction eig(F - MH) = -0.0687 +/- 0.0359i
+TABLE_2_9 = {
+    "Mk": [1.26, 1.01, 1.89, 1.31],
+    "Ms": [1.12, 1.41, 1.00, 1.00],
+    "Mc": [1.00, 1.00, 1.22, 1.22],
+    NO_AWBT: [2.04, 3.06, 1.15, 2.08],
+}
+MIN_I_2_9 = [0.0551, 0.0841, 0.0617, 0.0048]
+
+
+@pytest.mark.parametrize(
+    ("sample_time", "tolerance", "min_tolerance"),
+    [(0.05, 0.03, 0.05), pytest.param(0.01, 0.0151, 0.025, marks=pytest.mark.slow)],
+)
+def test_table_2_9_pole_placement(sample_time: float, tolerance: float,
+                                  min_tolerance: float) -> None:
+    from constrained_control.awbt.design import kapoor_gain, place_gain
+
+    pp, plant = pole_placement_controller(), double_tank()
+    designs = {
+        "Mk": kapoor_gain(pp, plant),
+        "Ms": slowest_poles_gain(pp, plant),
+        "Mc": place_gain(pp, [-0.0687 + 0.0359j, -0.0687 - 0.0359j], method="compromise"),
+        NO_AWBT: design_from_gain(pp, None, "none"),
+    }
+    scenario = Scenario(750.0, reference=1.0, impulses=[(250.0, [0.0, 0.5])],
+                        loads=[(500.0, [-0.65])], name="pole placement")
+    windows = {"Full": (0, 750), "Reference": (0, 250), "Impulse": (250, 500),
+               "Load": (500, 750)}
+    result = compare(pp, plant, VALVE, scenario, designs=designs, windows=windows,
+                     sample_time=sample_time)
+    for name, printed in TABLE_2_9.items():
+        np.testing.assert_allclose(result.normed.loc[name, list(windows)].to_numpy(dtype=float),
+                                   printed, atol=tolerance, err_msg=name)
+    np.testing.assert_allclose(result.normed.loc[MIN_ROW, list(windows)].to_numpy(dtype=float),
+                               MIN_I_2_9, rtol=min_tolerance)
+    assert result.ranking[0] == "Mc" and result.ranking[-1] == NO_AWBT
