@@ -269,13 +269,14 @@ def bench(
 
 def _benchmark_table(outcomes: Sequence[BenchmarkOutcome]) -> Table:
     table = Table(title="Benchmarks (peer time / ours: above 1 means we are faster)")
-    for column in ("Benchmark", "Case", "Metric", "Ours", "Peer", "Peer / ours"):
-        table.add_column(column, justify="right" if column in ("Ours", "Peer / ours") else
-                         "left")
+    for column in ("Benchmark", "Case", "Metric", "Ours", "Peer", "Peer's", "Peer / ours"):
+        numeric = column in ("Ours", "Peer's", "Peer / ours")
+        table.add_column(column, justify="right" if numeric else "left",
+                         no_wrap=column not in ("Case", "Metric"))
     for outcome in outcomes:
         if not outcome.ran:
             table.add_row(escape(outcome.name), f"[red]failed: {escape(outcome.error or '')}[/]",
-                          "", "", "", "")
+                          "", "", "", "", "")
             continue
         for row in outcome.rows:
             peers = list(row["ratio_to"]) or [""]
@@ -287,6 +288,7 @@ def _benchmark_table(outcomes: Sequence[BenchmarkOutcome]) -> Table:
                     escape(str(row["metric"])) if index == 0 else "",
                     _number(row["ours"]) if index == 0 else "",
                     escape(str(peer)),
+                    _number(row["peers"][peer]) if peer in row["peers"] else "",
                     f"{_number(ratio)}x" if ratio is not None else "",
                 )
     return table
