@@ -204,3 +204,15 @@ def test_table_2_9_pole_placement(sample_time: float, tolerance: float,
     np.testing.assert_allclose(result.normed.loc[MIN_ROW, list(windows)].to_numpy(dtype=float),
                                MIN_I_2_9, rtol=min_tolerance)
     assert result.ranking[0] == "Mc" and result.ranking[-1] == NO_AWBT
+
+
+@pytest.mark.slow
+def test_search_finds_the_full_experiment_optimum_of_the_pole_placement_loop() -> None:
+    """DETAILS.md 1.7: the M minimizing the full-experiment index has eig ~ -0.056 +/- 0.049i."""
+    scenario = Scenario(750.0, reference=1.0, impulses=[(250.0, [0.0, 0.5])],
+                        loads=[(500.0, [-0.65])])
+    found = search_gain(pole_placement_controller(), double_tank(), VALVE, scenario,
+                        sample_time=0.05, max_evaluations=80)
+    assert found.improved
+    np.testing.assert_allclose(found.design.eigenvalues, [-0.056 - 0.049j, -0.056 + 0.049j],
+                               atol=3e-3)
