@@ -129,3 +129,13 @@ def test_realizable_reference_values() -> None:
                                [1.0 - 25.5 / 30.0])
     with pytest.raises(DesignError, match="Jr"):
         realizable_reference([[0.0]], [1.0], [2.0], [1.0])
+
+
+@pytest.mark.parametrize("hold", ["applied", "mismatch"])
+@pytest.mark.parametrize("make", [split_pi, lead_filter])
+def test_gct_controller_conforms(make, hold: str) -> None:
+    from tests.conformance.battery import check_controller
+
+    design = make()
+    check_controller(lambda: GeneralizedConditioningController(design, DT, hold=hold),
+                     [1.0], [0.2], [0.6])

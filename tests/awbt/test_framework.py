@@ -284,3 +284,17 @@ def test_applied_hold_converges_to_the_unconstrained_controller() -> None:
         )
         errors.append(np.max(np.abs(run.y - base.y)))
     assert 1.8 < errors[0] / errors[1] < 2.2
+
+
+# --- the controller contract ------------------------------------------------------------------
+@pytest.mark.parametrize("hold", ["applied", "mismatch"])
+@pytest.mark.parametrize("scheme", sorted(_all_lambdas()))
+def test_kothare_controller_conforms(scheme: str, hold: str) -> None:
+    from tests.conformance.battery import check_controller
+
+    pid = pid_controller()
+    L1, L2 = _all_lambdas()[scheme]
+    check_controller(
+        lambda: KothareController(pid, L1, L2, sample_time=DT, hold=hold, actuator=VALVE),
+        [1.0], [0.2], [0.6],
+    )
