@@ -314,3 +314,42 @@ def test_bench_bad_input_exits_2(tmp_path, capsys):
     assert cli.main(["bench", "--benchmarks", str(tmp_path / "missing")]) == 2
     [line] = capsys.readouterr().err.strip().splitlines()
     assert "--benchmarks: expected a folder of bench_<name>.py scripts" in line
+
+
+def test_quick_is_passed_to_the_studies(fake_registry, tmp_path, monkeypatch):
+    def mode(quick: bool = False) -> StudyResult:
+        ours = "quick" if quick else "full"
+        return StudyResult("fake_ok", "Mode", "0", checks=[Check("mode", "-", "quick", ours)])
+
+    monkeypatch.setattr(sys.modules["fake_studies_fake_ok"], "run", mode)
+    assert cli.main(["reproduce", "fake_ok", "--quick", "--out", str(tmp_path / "a")]) == 0
+    assert cli.main(["reproduce", "fake_ok", "--out", str(tmp_path / "b")]) == 1
+    [check] = _results(tmp_path / "b")["studies"][0]["checks"]
+    assert (check["ours"], check["holds"]) == ("full", False)
+
+
+@pytest.mark.slow
+def test_reproduce_the_real_studies_quick(tmp_path):
+    """The registered studies through the front door; verdicts recomputed from the JSON."""
+    out = tmp_path / "report"
+    code = cli.main(["reproduce", "--quick", "--out", str(out)])
+    studies = _results(out)["studies"]
+    assert [s["name"] for s in studies] == [
+        name for name, info in registry.STUDIES.items() if cli._module_written(info.module)]
+    all_hold = True
+    for study in studies:
+        assert "error" not in study, study.get("error")
+        for check in study["checks"]:
+            thesis, ours, tolerance = check["thesis"], check["ours"], check["tolerance"]
+            if isinstance(thesis, str) or isinstance(ours, str):
+                holds = str(thesis) == str(ours)
+            elif ours is None:
+                holds = False
+            else:
+                if isinstance(tolerance, str):  # "<fraction> (relative)"
+                    tolerance = float(tolerance.split()[0]) * abs(thesis)
+                holds = abs(ours - thesis) <= tolerance * (1 + 1e-9) + 1e-12
+            assert check["holds"] == holds, check
+            all_hold = all_hold and holds
+        assert (out / f"{study['name']}.html").is_file()
+    assert code == (0 if all_hold else 1)
