@@ -1,0 +1,328 @@
+"""Section 2.6.3: constrained predictive control of the double tank (Figs 2.27-2.28).
+
+The predictive controller of (2.199): ``N2 = 50``, ``N1 = 1``, ``Nu = 49``, ``lambda = 2.25``,
+Delta-u formulation, the state augmented with the integral state
+``z(k+1) = z(k) + r(k) - y(k)``, input in ``[0, 1]`` and a full ``0 -> 1`` change in at least
+3 s. It is compared with the AWBT-compensated pole-placement controller of Section 2.6.2
+(:mod:`~constrained_control.studies.double_tank_pole_placement`), both through the same
+magnitude- and rate-limited actuator, on the 750 s experiment (unit step, ``x2 += 0.5`` at
+250 s, load ``-0.65`` after the actuator at 500 s). Fig 2.28 adds the overshoot constraint
+(2.132) with ``k1 = 1`` and reference preview.
+
+Reconstructions (the thesis text lost them; DETAILS.md section 1.8):
+
+* sample time ``Ts = 1 s`` (1.8a): the rate limit is ``1/3`` per second, i.e. ``|Delta u| <= 1/3``
+  per sample;
+* the integral state enters the criterion as ``q_z z^2`` with ``q_z = 1e-3`` (1.8b). We
+  confirm the choice: on the unconstrained full experiment ``q_z = 1e-3`` minimizes the mean
+  absolute difference to the unconstrained pole-placement loop over the grid
+  ``{0, 2e-5, 5e-5, 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 4e-3, 1e-2, 3e-2}`` ("similar
+  performance to the pole placement controller", L1826-1828);
+* the estimator is a current observer with both poles at ``exp(-0.2549 Ts)``, the observer
+  poles of the pole-placement design (DETAILS 1.7);
+* the AWBT loop is fed back the magnitude-saturated command only, while the plant receives the
+  magnitude- and rate-limited one ("AWBT feedback does not compensate for rate saturation",
+  1.8c); the AWBT design shown in Fig 2.27 is Mc (1.7 reconstruction), all designs are tabulated;
+* Fig 2.28's reference is lost: we use ``r = 0.5`` from 0 s and ``r = 1`` from 250 s. A downward
+  step is not used: the tank drains too slowly for ``y <= r`` to stay feasible inside the 50 s
+  preview (the controller would then soften the constraint, see ``docs/infeasibility.md``).
+
+An alternative reconstruction is tabulated beside it: the same criterion without ``z`` but
+with an integrating input-disturbance state in the model (offset-free MPC); it is what makes
+the thesis's qualitative claims hold in our runs (see the notes of the result).
+
+Examples
+--------
+>>> from constrained_control.studies.double_tank_mpc import problem
+>>> p = problem()
+>>> p.horizon, p.control_horizon, p.first, p.sample_time
+(50, 49, 1, 1.0)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from constrained_control.core.actuator import Actuator
+from constrained_control.core.controller import Controller
+from constrained_control.core.timebase import Discrete
+from constrained_control.lti.statespace import StateSpace, discretize
+from constrained_control.mpc.constraints import ReferenceShaping
+from constrained_control.mpc.controller import PredictiveController
+from constrained_control.mpc.problem import MPCProblem
+from constrained_control.sim.metrics import overshoot, performance_index
+from constrained_control.sim.scenario import Scenario, steps
+from constrained_control.sim.simulator import simulate, simulate_unconstrained
+from constrained_control.sim.trajectory import Trajectory
+from constrained_control.studies import double_tank as tank
+from constrained_control.studies import double_tank_pole_placement as pole_placement
+from constrained_control.studies.base import StudyResult, Table
+
+SAMPLE_TIME = 1.0  # DETAILS 1.8(a) reconstruction
+HORIZON, FIRST, CONTROL_HORIZON = 50, 1, 49  # L1825-1826
+MOVE_WEIGHT = 2.25  # lambda, L1825-1826
+INTEGRAL_WEIGHT = 1e-3  # q_z, DETAILS 1.8(b) reconstruction (confirmed by the fit above)
+FULL_CHANGE_TIME = 3.0  # "full speed change from 0 to 1 takes minimum 3 seconds" (L1836)
+OBSERVER_POLE = -0.2549  # the pole-placement observer poles (DETAILS 1.7)
+PERIOD = 250.0  # the 750 s experiment of Fig 2.27
+AWBT_DESIGN = "Mc"  # the design drawn in Fig 2.27 (DETAILS 1.8c guess)
+FIG_2_28_REFERENCE = [(0.0, 0.5), (250.0, 1.0)]  # reconstruction (the thesis's is lost)
+
+
+def actuator(rate: bool = True) -> Actuator:
+    """The pump ``u in [0, 1]``, with the rate limit ``|du/dt| <= 1/3`` per second if ``rate``."""
+    if rate:
+        return Actuator(0.0, 1.0, rate_lower=-1 / FULL_CHANGE_TIME, rate_upper=1 / FULL_CHANGE_TIME)
+    return Actuator(0.0, 1.0)
+
+
+def model() -> StateSpace:
+    """The double tank (2.180)-(2.181) discretized (ZOH) at ``Ts``."""
+    return discretize(tank.plant().system, SAMPLE_TIME)
+
+
+def problem(
+    limits: Actuator | None = None,
+    preview: bool = False,
+    constraints: Any = (),
+    integral_weight: float = INTEGRAL_WEIGHT,
+) -> MPCProblem:
+    """The criterion (2.199) with the integral state, and the given limits."""
+    return MPCProblem(
+        model(), HORIZON, CONTROL_HORIZON, FIRST, output_weight=1.0, move_weight=MOVE_WEIGHT,
+        integral=True, integral_weight=integral_weight, delta_input=True,
+        actuator=actuator() if limits is None else limits, constraints=constraints,
+        preview=preview,
+    )
+
+
+def controller(limits: Actuator | None = None, **kwargs: Any) -> PredictiveController:
+    """The predictive controller of Fig 2.27 (or of Fig 2.28 with ``constraints``/``preview``)."""
+    poles = np.exp(np.full(2, OBSERVER_POLE * SAMPLE_TIME))
+    return PredictiveController(problem(limits, **kwargs), observer_poles=poles)
+
+
+def disturbance_model_controller(limits: Actuator | None = None) -> PredictiveController:
+    """The alternative reconstruction: no ``z``; an integrating input disturbance is estimated.
+
+    Model ``x(k+1) = A x + B (u + d)``, ``d(k+1) = d(k)``, ``y = C x``; the observer places all
+    three poles at ``exp(-0.2549 Ts)``.
+    """
+    base = model()
+    A = np.block([[base.A, base.B], [np.zeros((1, 2)), np.eye(1)]])
+    B = np.vstack([base.B, np.zeros((1, 1))])
+    C = np.hstack([base.C, np.zeros((1, 1))])
+    augmented = StateSpace(A, B, C, None, Discrete(SAMPLE_TIME))
+    mpc = MPCProblem(augmented, HORIZON, CONTROL_HORIZON, FIRST, output_weight=1.0,
+                     move_weight=MOVE_WEIGHT, actuator=actuator() if limits is None else limits)
+    return PredictiveController(mpc, observer_poles=np.exp(np.full(3, OBSERVER_POLE * SAMPLE_TIME)))
+
+
+class MagnitudeFeedback(Controller):
+    """Feed the controller ``sat(u_cmd)`` (magnitude only) instead of the applied input.
+
+    DETAILS 1.8(c): the AWBT loop of Fig 2.27 sees the magnitude saturation but not the rate
+    saturation, which the plant still receives.
+
+    Parameters
+    ----------
+    controller : Controller
+        The wrapped controller.
+    limits : Actuator
+        Whose magnitude saturation is fed back.
+    """
+
+    def __init__(self, controller: Controller, limits: Actuator) -> None:
+        self.controller = controller
+        self.limits = limits
+        self.input_size = controller.input_size
+        self.reference_size = controller.reference_size
+        self.measurement_size = controller.measurement_size
+        self.sample_time = controller.sample_time
+        self.preview = controller.preview
+
+    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> Any:
+        return self.controller.initial_state(r0, y0, u0)
+
+    def output(self, state: Any, r: Any, y: Any) -> Any:
+        return self.controller.output(state, r, y)
+
+    def update(self, state: Any, r: Any, y: Any, u_applied: Any) -> Any:
+        fed_back = self.limits.saturate(self.controller.output(state, r, y))
+        return self.controller.update(state, r, y, fed_back)
+
+
+def closed_loop_poles(integral_weight: float = INTEGRAL_WEIGHT) -> np.ndarray:
+    """Continuous-equivalent poles ``log(eig)/Ts`` of the unconstrained MPC with exact state."""
+    mpc = problem(integral_weight=integral_weight).unconstrained()
+    aug = mpc.augmented
+    gain = mpc.unconstrained_gain[: aug.n_inputs, : aug.n_states]
+    eig = np.linalg.eigvals(aug.A + aug.B @ gain).astype(complex)
+    return np.sort_complex(np.log(eig) / SAMPLE_TIME)
+
+
+def _metrics(run: Trajectory, twin: Trajectory) -> dict[str, float]:
+    y, yu = run.y[:, 0], twin.y[:, 0]
+    reference = run.t < PERIOD
+    return {
+        "overshoot (%)": 100 * overshoot(y[reference], final=1.0, initial=0.0),
+        "index (2.190)": performance_index(y, yu, run.t),
+        "peak output": float(np.max(y[reference])),
+    }
+
+
+def comparison(awbt_sample_time: float) -> tuple[pd.DataFrame, dict[str, Trajectory]]:
+    """Overshoot and index for every controller, magnitude only and magnitude + rate."""
+    plant = tank.plant()
+    experiment = tank.full_experiment(period=PERIOD)
+    magnitude, both = actuator(rate=False), actuator(rate=True)
+    rows: dict[tuple[str, str], dict[str, float]] = {}
+    runs: dict[str, Trajectory] = {}
+    mpcs = {"MPC (integral state)": controller, "MPC (disturbance model)":
+            disturbance_model_controller}
+    for name, build in mpcs.items():
+        twin = simulate_unconstrained(plant, build(), experiment, record_info=False)
+        for label, limits in (("magnitude", magnitude), ("magnitude + rate", both)):
+            run = simulate(plant, build(limits), limits, experiment)
+            rows[(name, label)] = _metrics(run, twin)
+            runs[f"{name} {label}"] = run
+    awbt = pole_placement.controllers(awbt_sample_time)
+    twin = simulate_unconstrained(plant, awbt["no AWBT"], experiment, record_info=False)
+    for name, ctrl in awbt.items():
+        for label, limits in (("magnitude", magnitude), ("magnitude + rate", both)):
+            wrapped = MagnitudeFeedback(ctrl, magnitude) if limits.has_rate_limit else ctrl
+            run = simulate(plant, wrapped, limits, experiment, record_info=False)
+            rows[(f"AWBT {name}", label)] = _metrics(run, twin)
+            runs[f"AWBT {name} {label}"] = run
+    frame = pd.DataFrame(rows).T
+    frame.index.names = ["controller", "actuator"]
+    return frame, runs
+
+
+def fig_2_28_run(duration: float = 500.0) -> Trajectory:
+    """The output-constrained controller with preview: ``y(k+j) <= r(k+j)`` (2.132), ``k1 = 1``."""
+    ctrl = controller(preview=True, constraints=[ReferenceShaping(overshoot=1.0)])
+    scenario = Scenario(duration, reference=steps(FIG_2_28_REFERENCE), name="Fig 2.28")
+    return simulate(tank.plant(), ctrl, actuator(), scenario)
+
+
+def _figures(runs: dict[str, Trajectory], constrained: Trajectory) -> dict[str, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs: dict[str, Any] = {}
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    mpc = runs["MPC (integral state) magnitude + rate"]
+    awbt = runs[f"AWBT {AWBT_DESIGN} magnitude + rate"]
+    alt = runs["MPC (disturbance model) magnitude + rate"]
+    top.plot(mpc.t, mpc.y[:, 0], label="MPC (integral state)")
+    top.plot(alt.t, alt.y[:, 0], "-.", label="MPC (disturbance model)")
+    top.plot(awbt.t, awbt.y[:, 0], "--", label=f"AWBT pole placement ({AWBT_DESIGN})")
+    top.set(ylabel="output", xlim=(0, 3 * PERIOD), ylim=(0, 1.6))
+    top.legend(fontsize="small")
+    bottom.plot(mpc.t, mpc.u_applied[:, 0])
+    bottom.plot(alt.t, alt.u_applied[:, 0], "-.")
+    bottom.plot(awbt.t, awbt.u_applied[:, 0], "--")
+    bottom.set(xlabel="time (s)", ylabel="input", ylim=(-0.05, 1.05))
+    fig.suptitle("Fig 2.27: magnitude and rate saturation")
+    fig.tight_layout()
+    figs["fig_2_27"] = fig
+
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    top.plot(constrained.t, constrained.y[:, 0], label="output")
+    top.plot(constrained.t, constrained.r[:, 0], "--", label="reference")
+    top.set(ylabel="output", xlim=(0, constrained.t[-1]), ylim=(0, 1.1))
+    top.legend(fontsize="small")
+    bottom.plot(constrained.t, constrained.u_applied[:, 0])
+    bottom.set(xlabel="time (s)", ylabel="input", ylim=(-0.05, 1.05))
+    fig.suptitle("Fig 2.28: output constrained to y <= r, with preview")
+    fig.tight_layout()
+    figs["fig_2_28"] = fig
+    return figs
+
+
+def _verdict(flag: bool) -> str:
+    return "yes" if flag else "no"
+
+
+def run(quick: bool = False) -> StudyResult:
+    """Reproduce Figs 2.27-2.28 and the claims of Section 2.6.3.
+
+    Parameters
+    ----------
+    quick : bool
+        Run the AWBT loops at 0.5 s instead of 0.1 s (the MPC runs at its own 1 s).
+    """
+    awbt_sample_time = 0.5 if quick else 0.1
+    frame, runs = comparison(awbt_sample_time)
+    constrained = fig_2_28_run()
+    ours: dict[str, float | str] = {}
+
+    def value(name: str, label: str, key: str) -> float:
+        return float(frame.loc[(name, label), key])
+
+    both, mag = "magnitude + rate", "magnitude"
+    awbt_names = [f"AWBT {n}" for n in ("Mk", "Ms", "Mc")]
+    best_awbt = min(value(n, mag, "index (2.190)") for n in awbt_names)
+    for short, name in (("integral state", "MPC (integral state)"),
+                        ("disturbance model", "MPC (disturbance model)")):
+        ours[f"Fig 2.27 MPC ({short}) overshoots less than AWBT {AWBT_DESIGN}"] = _verdict(
+            value(name, both, "overshoot (%)") < value(f"AWBT {AWBT_DESIGN}", both,
+                                                        "overshoot (%)"))
+        ours[f"magnitude only: index MPC ({short}) / best AWBT"] = (
+            value(name, mag, "index (2.190)") / best_awbt)
+    awbt_os = value(f"AWBT {AWBT_DESIGN}", both, "overshoot (%)")
+    awbt_os_mag = value(f"AWBT {AWBT_DESIGN}", mag, "overshoot (%)")
+    ours[f"AWBT {AWBT_DESIGN} overshoot grows by > 5 points under rate saturation"] = _verdict(
+        awbt_os - awbt_os_mag > 5.0)
+    mpc_run = runs["MPC (integral state) magnitude + rate"]
+    limits = actuator()
+    within = all(
+        limits.contains(mpc_run.u_cmd[k], mpc_run.u_applied[k - 1] if k else None,
+                        SAMPLE_TIME, tol=1e-9)
+        for k in range(len(mpc_run.t))
+    )
+    ours["MPC commands within magnitude and rate limits"] = _verdict(within)
+    excess = constrained.y[:, 0] - constrained.r[:, 0]
+    ours["Fig 2.28 max(y - r) over the run"] = float(max(0.0, np.max(excess)))
+    ours["Fig 2.28 samples with softened constraints"] = float(
+        np.sum(np.asarray(constrained.info["softened"])))
+    poles = closed_loop_poles()
+    real = np.sort(poles[np.abs(poles.imag) < 1e-9].real)
+    ours["unconstrained MPC slowest real pole (q_z = 1e-3)"] = float(real[-1])
+    ours["unconstrained MPC complex pole pair real part (q_z = 1e-3)"] = float(
+        poles[np.abs(poles.imag) > 1e-9].real[0])
+    ours["unconstrained MPC complex pole pair imaginary part (q_z = 1e-3)"] = float(
+        np.max(poles.imag))
+    ours["rate limit per sample"] = float(limits.du_max[0] * SAMPLE_TIME)
+    tables = [
+        Table(
+            "Fig 2.27: overshoot of the reference step (%), index (2.190) against each "
+            "controller's own unconstrained loop, full 750 s experiment",
+            frame.round(4),
+        ),
+        Table(
+            "Unconstrained MPC closed-loop poles (continuous equivalent, 1/s)",
+            pd.DataFrame({"pole": [f"{p:.4f}" for p in poles]}),
+        ),
+    ]
+    notes = [
+        f"AWBT loops at {awbt_sample_time} s; MPC at {SAMPLE_TIME} s.",
+        "MPC (integral state) is the reconstruction of DETAILS 1.8(b): the integral state "
+        "accumulates r - y during every rise, and unwinding it requires an overshoot, so this "
+        "MPC overshoots more than the AWBT designs; the rate limit of 1/3 per second barely "
+        "changes the AWBT responses (the tank's time constants are about 67 s).",
+        "MPC (disturbance model) gets integral action from an estimated input disturbance "
+        "instead; it overshoots less than the AWBT designs and rejects the load fully.",
+    ]
+    result = StudyResult.from_reference(
+        "double_tank_mpc", ours, tables=tables, figures=_figures(runs, constrained), notes=notes
+    )
+    result.data["comparison"] = frame
+    result.data["fig_2_28_max_excess"] = float(np.max(excess))
+    return result
