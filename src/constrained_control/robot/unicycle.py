@@ -27,6 +27,7 @@ array([0.2, 0. , 0. ])
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -114,10 +115,29 @@ def unicycle_step(posture: Any, velocity: Any, sample_time: float) -> FloatArray
     z = as_vector(posture, "posture", 3)
     v, omega = as_vector(velocity, "velocity", 2)
     T = as_positive(sample_time, "sample_time")
-    turn = T * omega
-    chord = T * v * float(half_angle_sinc(turn))  # (4.2) T sinc(T omega / 2) v
-    mid = z[2] + 0.5 * turn  # (4.2) heading of the chord, theta + T omega / 2
-    return np.array([z[0] + chord * np.cos(mid), z[1] + chord * np.sin(mid), z[2] + turn])
+    dx, dy, dtheta = arc_increment(float(z[2]), float(v), float(omega), T)
+    return np.array([z[0] + dx, z[1] + dy, z[2] + dtheta])
+
+
+def arc_increment(
+    heading: float, velocity: float, angular_velocity: float, sample_time: float
+) -> tuple[float, float, float]:
+    """Posture change of (4.2) in plain floats (the fast path of :func:`unicycle_step`).
+
+    No validation; for inner loops of simulators.
+
+    Examples
+    --------
+    >>> arc_increment(0.0, 1.0, 0.0, 0.5)
+    (0.5, 0.0, 0.0)
+    """
+    turn = sample_time * angular_velocity
+    half = 0.5 * turn
+    # sin(a/2)/(a/2), with its Taylor series near 0 (no division by zero)
+    sinc = math.sin(half) / half if abs(half) > 1e-4 else 1.0 - half * half / 6.0
+    chord = sample_time * velocity * sinc  # (4.2) T sinc(T omega / 2) v
+    mid = heading + half  # (4.2) heading of the chord, theta + T omega / 2
+    return chord * math.cos(mid), chord * math.sin(mid), turn
 
 
 def body_from_wheels(wheel_velocities: Any, wheel_base: float) -> FloatArray:

@@ -1,0 +1,528 @@
+"""Odometry auto-calibration on a realistic robot (thesis Section 4.2.5, Figs 4.2-4.6, Table 4.1).
+
+The two-step procedure of the thesis, run on
+:class:`~constrained_control.robot.realistic.RealisticRobot` (motor dynamics and loops,
+Coulomb and viscous friction, stiction, 800 pulses/turn encoders, quantized camera fixes)
+with Monte Carlo draws of the odometry parameters:
+
+* Step 1 (Figs 4.2-4.3): a 20 s straight run at 0.2 m/s and the scaling EKF (4.11)-(4.14);
+  factor of improvement of the average gain (thesis: 54).
+* Table 4.1: condition numbers of the frozen observability matrix (straight, spot turn, arc).
+* Step 2 (Figs 4.5-4.6): the 1 m x 1 m square driven counter-clockwise then clockwise (about
+  52 s) with one camera fix per second and the augmented EKF (4.15)-(4.21); Fig 4.5 with
+  noiseless fixes (exact convergence), Fig 4.6 Monte Carlo (thesis: factors 75 and 81).
+* The one-step filter of Larsen et al. (1998) on the same square runs (thesis: poorer).
+
+Reconstructions (DETAILS.md 5.2-5.3; the thesis lost these):
+
+* Initial errors: each of ``k_r, k_l, b`` true = nominal times ``1 + U(-2 %, 2 %)``, independent.
+* Step 1: the robot keeps to the line with the path controller (4.36) (``d_peak = 0.5 m``,
+  ``zeta = 0.7``, (4.40)) on its odometry posture, reset to each camera fix ("as straight as
+  possible"); one fix per second; ``y0`` is the mean of 10 fixes at rest. Without the line
+  controller the robot drives an arc (the gains differ) and the chord-versus-arc bias alone
+  limits the factor to about 15.
+* Fig 4.2: the realization has both gains 2 % too large (``epsilon_a(0) = 2 %``, a straight
+  true path) and the nominal wheel base; the Monte Carlo runs draw all three errors.
+* Step 2 runs on the step-1 corrected gains of the same realization (the pipeline), so the
+  residual average-gain error of step 1 is what limits step 2. Fig 4.5 instead assumes the exact
+  average (``gamma_a = 1``, as the thesis's derivation does) and noiseless fixes.
+* Square: straights at 0.2 m/s, 90 degree spot turns at 1 rad/s, open-loop commands.
+* Camera: Gaussian noise 1 mm on x, y and 3 mrad on the heading (two LEDs about 0.47 m
+  apart), quantized to 1 mm and 1 mrad. This is the one level tuned to the thesis: of the
+  levels 0.5, 0.75, 1 and 2 mm it is the one whose step-1 factor is nearest 54 (DETAILS guessed
+  1-5 mm); the factors scale roughly as 1 / noise (sensitivity table of the full run).
+  Filter ``R`` = noise plus quantization variance;
+  encoder increment variance 1/12 pulse^2; initial factor standard deviation 2 %/sqrt(3).
+* Improvement factor = ``S(0) / S(M)`` (4.23): mean initial over mean final absolute error.
+
+Examples
+--------
+>>> from constrained_control.studies.odometry_calibration import SETUP, square_commands
+>>> round(len(square_commands(SETUP)) * SETUP.sample_time, 2)   # seconds around the square twice
+52.48
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from constrained_control.robot.calibration import (
+    AugmentedCalibrationFilter,
+    GaussianEstimate,
+    OneStepCalibrationFilter,
+    ScalingCalibrationFilter,
+    straight_line_distance,
+)
+from constrained_control.robot.odometry import (
+    OdometryParameters,
+    odometry_step,
+    relative_errors,
+)
+from constrained_control.robot.path_following import peak_distance_gains, straight_path_curvature
+from constrained_control.robot.realistic import RealisticRobot, RobotParameters, RobotState
+from constrained_control.robot.unicycle import wheels_from_body
+from constrained_control.studies.base import StudyResult, Table
+
+
+@dataclass(frozen=True)
+class CalibrationSetup:
+    """Settings of the calibration experiments (see the module docstring for their sources).
+
+    Parameters
+    ----------
+    sample_time : float
+        Odometry sample time [s] (0.04 s, thesis Section 4.3).
+    spread : float
+        Initial errors are uniform in ``[-spread, spread]`` (2 %, thesis).
+    speed : float
+        Forward speed on straights [m/s] (< 0.2 m/s, thesis Fig 4.4).
+    straight_duration : float
+        Step-1 run length [s] (about 20 s, Fig 4.2).
+    fix_period : float
+        Time between camera fixes [s] (1 s, Fig 4.4).
+    start_fixes : int
+        Fixes averaged at rest for the step-1 start position ``y0``.
+    side : float
+        Side of the square [m] (about 1 m, Fig 4.4).
+    turn_rate : float
+        Spot-turn rate [rad/s].
+    peak_distance, damping : float
+        Line-following controller of step 1 (4.40).
+    camera_position_std, camera_heading_std : float
+        Camera noise [m], [rad].
+    camera_position_resolution, camera_heading_resolution : float
+        Camera quantization [m], [rad].
+    increment_variance : float
+        Filter variance of each encoder increment [pulses^2].
+    """
+
+    sample_time: float = 0.04
+    spread: float = 0.02
+    speed: float = 0.2
+    straight_duration: float = 20.0
+    fix_period: float = 1.0
+    start_fixes: int = 10
+    side: float = 1.0
+    turn_rate: float = 1.0
+    peak_distance: float = 0.5
+    damping: float = 0.7
+    camera_position_std: float = 1e-3
+    camera_heading_std: float = 3e-3
+    camera_position_resolution: float = 1e-3
+    camera_heading_resolution: float = 1e-3
+    increment_variance: float = 1.0 / 12.0
+
+    @property
+    def fix_every(self) -> int:
+        """Samples between camera fixes."""
+        return round(self.fix_period / self.sample_time)
+
+    @property
+    def factor_std(self) -> float:
+        """Prior standard deviation of a correction factor (of ``U(-spread, spread)``)."""
+        return self.spread / math.sqrt(3.0)
+
+    def robot(self, true: OdometryParameters, noiseless: bool = False) -> RealisticRobot:
+        """The realistic robot with the true odometry ``true`` and this setup's camera."""
+        params = RobotParameters(
+            camera_position_std=0.0 if noiseless else self.camera_position_std,
+            camera_heading_std=0.0 if noiseless else self.camera_heading_std,
+            camera_position_resolution=0.0 if noiseless else self.camera_position_resolution,
+            camera_heading_resolution=0.0 if noiseless else self.camera_heading_resolution,
+        ).with_odometry(true)
+        return RealisticRobot(params, self.sample_time)
+
+    def measurement_variance(self) -> np.ndarray:
+        """Variances the filters assume for a fix (non-zero also for noiseless fixes)."""
+        return self.robot(NOMINAL).measurement_variance()
+
+
+SETUP = CalibrationSetup()
+NOMINAL = RealisticRobot().true_odometry  # 21.49 µm/pulse, b = 0.54 m: the nominal robot
+
+
+def draw_parameters(
+    rng: np.random.Generator, setup: CalibrationSetup = SETUP
+) -> tuple[OdometryParameters, OdometryParameters]:
+    """Nominal and true odometry parameters of one Monte Carlo realization.
+
+    Examples
+    --------
+    >>> nominal, true = draw_parameters(np.random.default_rng(0))
+    >>> abs(true.wheel_base / nominal.wheel_base - 1) <= 0.02
+    True
+    """
+    e = rng.uniform(-setup.spread, setup.spread, 3)
+    true = OdometryParameters(
+        NOMINAL.right_gain * (1 + e[0]), NOMINAL.left_gain * (1 + e[1]),
+        NOMINAL.wheel_base * (1 + e[2]),
+    )
+    return NOMINAL, true
+
+
+def square_commands(setup: CalibrationSetup = SETUP) -> np.ndarray:
+    """``(v, omega)`` per sample around the square, counter-clockwise then clockwise."""
+    T = setup.sample_time
+    straight = [[setup.speed, 0.0]] * round(setup.side / setup.speed / T)
+    rows: list[list[float]] = []
+    for direction in (1.0, -1.0):
+        turn = [[0.0, direction * setup.turn_rate]] * round(math.pi / 2 / setup.turn_rate / T)
+        for _ in range(4):
+            rows += straight + turn
+    return np.array(rows)
+
+
+def straight_run(
+    nominal: OdometryParameters,
+    true: OdometryParameters,
+    rng: np.random.Generator | None,
+    setup: CalibrationSetup = SETUP,
+) -> dict[str, Any]:
+    """Step 1 on the realistic robot: the scaling EKF on a line-following straight run.
+
+    Returns a mapping with ``epsilon_a`` (N + 1,), the distance estimation error
+    ``s_hat - ||p - p0||`` [m] (N + 1,), the ``corrected`` parameters and the true ``path``.
+    """
+    robot = setup.robot(true, noiseless=rng is None)
+    l1, l2 = peak_distance_gains(setup.peak_distance, setup.damping)
+    n = round(setup.straight_duration / setup.sample_time)
+    state = robot.initial_state([0.0, 0.0, 0.0])
+    start = np.mean([robot.measure_posture(state, rng) for _ in range(setup.start_fixes)], axis=0)
+    variance = setup.measurement_variance()[0]
+    # (4.14) var(e) = r_01 + r_02: the current fix plus the mean of the start fixes
+    ekf = ScalingCalibrationFilter(
+        nominal, setup.increment_variance, variance * (1.0 + 1.0 / setup.start_fixes)
+    )
+    estimate = ekf.initial_estimate(setup.factor_std)
+    posture = start.copy()  # the robot's own posture estimate: odometry reset at each fix
+    eps = np.empty(n + 1)
+    distance_error = np.empty(n + 1)
+    path = np.empty((n + 1, 3))
+    eps[0] = relative_errors(ekf.corrected_parameters(estimate), true)["scaling"]
+    distance_error[0], path[0] = 0.0, state.posture
+    for k in range(1, n + 1):
+        omega = setup.speed * straight_path_curvature(posture[1], posture[2], l1, l2)  # (4.36)
+        state, increments = robot.step(state, robot.pulse_rates([setup.speed, omega], nominal))
+        posture = odometry_step(posture, increments, nominal)  # (4.3)
+        estimate = ekf.predict(estimate, increments)
+        if k % setup.fix_every == 0:
+            fix = robot.measure_posture(state, rng)
+            posture = fix.copy()
+            estimate = ekf.update(estimate, float(straight_line_distance(fix, start)[0]))
+        eps[k] = relative_errors(ekf.corrected_parameters(estimate), true)["scaling"]
+        path[k] = state.posture
+        distance_error[k] = estimate.mean[0] - math.hypot(*(state.posture[:2] - path[0, :2]))
+    return {"epsilon_a": eps, "distance_error": distance_error,
+            "corrected": ekf.corrected_parameters(estimate), "path": path}
+
+
+def square_run(
+    driving: OdometryParameters,
+    true: OdometryParameters,
+    rng: np.random.Generator | None,
+    filters: dict[str, tuple[Any, OdometryParameters]],
+    setup: CalibrationSetup = SETUP,
+) -> dict[str, Any]:
+    """Drive the square once and run every filter of ``filters`` on the same data.
+
+    Parameters
+    ----------
+    driving : OdometryParameters
+        The parameters the robot uses to turn commands into motor references.
+    true : OdometryParameters
+        The true robot.
+    rng : numpy.random.Generator or None
+        Camera noise; ``None`` for noiseless fixes.
+    filters : dict
+        ``name -> (filter class, nominal parameters of that filter)``.
+
+    Returns
+    -------
+    dict
+        ``"path"`` (true postures), and per filter name the arrays ``epsilon_r``,
+        ``epsilon_b`` (N + 1,) and ``posture_error`` (N + 1, 3).
+    """
+    robot = setup.robot(true, noiseless=rng is None)
+    run = robot.drive([0.0, 0.0, 0.0], square_commands(setup), driving)
+    fixes = np.full_like(run.posture, np.nan)
+    for k in range(0, run.posture.shape[0], setup.fix_every):
+        fixes[k] = robot.measure_posture(RobotState(run.posture[k]), rng)
+    R = setup.measurement_variance()
+    out: dict[str, Any] = {"path": run.posture, "time": run.time}
+    for name, (filter_class, nominal) in filters.items():
+        ekf = filter_class(nominal, setup.increment_variance, 0.0, R)
+        initial = ekf.initial_estimate(fixes[0], np.sqrt(R), setup.factor_std)
+        means, _ = ekf.run(initial, run.increments, fixes)
+        errors = [
+            relative_errors(ekf.estimated_parameters(GaussianEstimate(m, np.eye(m.size))), true)
+            for m in means
+        ]
+        out[name] = {
+            "epsilon_r": np.array([e["right"] for e in errors]),
+            "epsilon_b": np.array([e["wheel_base"] for e in errors]),
+            "posture_error": means[:, :3] - run.posture,
+        }
+    return out
+
+
+def monte_carlo(runs: int, seed: int = 2000, setup: CalibrationSetup = SETUP) -> dict[str, Any]:
+    """``runs`` seeded realizations of step 1, step 2 (pipeline) and the one-step filter.
+
+    Realization ``i`` uses ``numpy.random.default_rng([seed, i])`` for its parameters and
+    camera noise.
+    """
+    eps_a, dist = [], []
+    two_r, two_b, one_r, one_b = [], [], [], []
+    for i in range(runs):
+        rng = np.random.default_rng([seed, i])
+        nominal, true = draw_parameters(rng, setup)
+        step1 = straight_run(nominal, true, rng, setup)
+        eps_a.append(step1["epsilon_a"])
+        dist.append(step1["distance_error"])
+        corrected = step1["corrected"]
+        square = square_run(
+            corrected, true, rng,
+            {"two-step": (AugmentedCalibrationFilter, corrected),
+             "one-step": (OneStepCalibrationFilter, nominal)},
+            setup,
+        )
+        two_r.append(square["two-step"]["epsilon_r"])
+        two_b.append(square["two-step"]["epsilon_b"])
+        one_r.append(square["one-step"]["epsilon_r"])
+        one_b.append(square["one-step"]["epsilon_b"])
+    return {
+        "epsilon_a": np.array(eps_a), "distance_error": np.array(dist),
+        "two_r": np.array(two_r), "two_b": np.array(two_b),
+        "one_r": np.array(one_r), "one_b": np.array(one_b),
+        "step1_time": setup.sample_time * np.arange(len(eps_a[0])),
+        "step2_time": setup.sample_time * np.arange(len(two_r[0])),
+    }
+
+
+def improvement(errors: np.ndarray) -> float:
+    """``S(0) / S(M)``: mean initial over mean final absolute relative error (4.23)."""
+    S = np.mean(np.abs(errors), axis=0)  # (4.23) S(k) = E|epsilon(k)|
+    return float(S[0] / S[-1])
+
+
+def last_samples(errors: np.ndarray, count: int = 50) -> tuple[float, float]:
+    """``m(i)`` and ``sigma(i)`` of (4.24) over the last ``count`` samples, averaged over runs."""
+    tail = errors[:, -(count + 1):]
+    m = tail.mean(axis=1)  # (4.24) m(i) = 1/(i+1) sum epsilon(k)
+    sigma = np.sqrt(np.sum((tail - m[:, None]) ** 2, axis=1) / count)  # (4.24) sigma(i)
+    return float(np.mean(np.abs(m))), float(np.mean(sigma))
+
+
+def observability_table(setup: CalibrationSetup = SETUP) -> pd.DataFrame:
+    """Table 4.1 reconstruction: frozen observability condition numbers (DETAILS 5.3)."""
+    motions = {"straight line (v = 0.2, omega = 0)": (0.2, 0.0),
+               "turning on the spot (v = 0, omega = 0.5)": (0.0, 0.5),
+               "constant turning (v = 0.2, omega = 0.5)": (0.2, 0.5)}
+    rows = []
+    for label, (v, omega) in motions.items():
+        increments = wheels_from_body([v, omega], NOMINAL.wheel_base) * setup.sample_time / (
+            np.array([NOMINAL.right_gain, NOMINAL.left_gain]))
+        two = AugmentedCalibrationFilter(NOMINAL, 1.0, 0.0, 1.0)
+        one = OneStepCalibrationFilter(NOMINAL, 1.0, 0.0, 1.0)
+        rows.append({"trajectory": label,
+                     "two-step (gamma_r, gamma_b)": two.observability_condition_number(increments),
+                     "one-step (gamma_r, gamma_l, gamma_b)":
+                         one.observability_condition_number(increments)})
+    return pd.DataFrame(rows).set_index("trajectory")
+
+
+def _verdict_rank(value: float) -> str:
+    return "rank deficient" if math.isinf(value) else "finite"
+
+
+def run(quick: bool = False) -> StudyResult:
+    """Reproduce Figs 4.2-4.6 and Table 4.1 of the odometry auto-calibration.
+
+    Parameters
+    ----------
+    quick : bool
+        20 Monte Carlo runs instead of the thesis's 100, no noise-sensitivity table.
+    """
+    runs = 20 if quick else 100
+    ours: dict[str, float | str] = {}
+    notes: list[str] = [f"Monte Carlo runs: {runs} (thesis: 100)."]
+
+    # -- Fig 4.2: one realization of step 1 ---------------------------------------------------
+    rng = np.random.default_rng([2000, 0])
+    true42 = OdometryParameters(NOMINAL.right_gain / 1.02, NOMINAL.left_gain / 1.02,
+                                NOMINAL.wheel_base)  # epsilon_a(0) = 2 % (Fig 4.2)
+    fig42 = straight_run(NOMINAL, true42, rng)
+    finals42 = [100 * abs(straight_run(NOMINAL, true42, np.random.default_rng([2042, i]))
+                          ["epsilon_a"][-1]) for i in range(10 if quick else 20)]
+    ours["Fig 4.2 final |epsilon_a| from 2 %, median realization [%]"] = float(
+        np.median(finals42))
+    notes.append(
+        f"Fig 4.2: the plotted realization ends at {100 * abs(fig42['epsilon_a'][-1]):.4f} %; "
+        f"over {len(finals42)} realizations from 2 % the final error ranges "
+        f"{min(finals42):.4f}-{max(finals42):.4f} % (camera-noise limited)."
+    )
+
+    # -- Figs 4.3 and 4.6, one-step baseline: Monte Carlo --------------------------------------
+    mc = monte_carlo(runs)
+    ours["Fig 4.3 improvement of gamma_a, S(0)/S(M)"] = improvement(mc["epsilon_a"])
+    ours["Fig 4.6 improvement of gamma_r, S(0)/S(M)"] = improvement(mc["two_r"])
+    ours["Fig 4.6 improvement of gamma_b, S(0)/S(M)"] = improvement(mc["two_b"])
+    final = {key: float(np.mean(np.abs(mc[key][:, -1]))) for key in ("two_r", "two_b", "one_r",
+                                                                    "one_b")}
+    ours["One-step filter (Larsen 1998) against two-step: final S_r and S_b"] = (
+        "poorer" if final["one_r"] > final["two_r"] and final["one_b"] > final["two_b"]
+        else "not poorer")
+
+    # -- Fig 4.5: noiseless fixes, exact average gain -----------------------------------------
+    rng = np.random.default_rng([2000, 1])
+    _, true5 = draw_parameters(rng)
+    exact_average = OdometryParameters(
+        NOMINAL.right_gain * true5.average_gain / NOMINAL.average_gain,
+        NOMINAL.left_gain * true5.average_gain / NOMINAL.average_gain, NOMINAL.wheel_base)
+    fig45 = square_run(exact_average, true5, None,
+                       {"two-step": (AugmentedCalibrationFilter, exact_average)})
+    e45 = fig45["two-step"]
+    half = len(e45["epsilon_r"]) // 2
+    posture_tail = float(np.max(np.abs(e45["posture_error"][half:, :2])))
+    exact = max(abs(e45["epsilon_r"][-1]), abs(e45["epsilon_b"][-1])) < 1e-4 and (
+        posture_tail < 2.5e-4)
+    at10 = round(10.0 / SETUP.sample_time)
+    ours["Fig 4.5 noiseless fixes: convergence"] = "exact" if exact else "not exact"
+    notes.append(
+        f"Fig 4.5: |epsilon_r|, |epsilon_b| = {100 * abs(e45['epsilon_r'][at10]):.3f} %, "
+        f"{100 * abs(e45['epsilon_b'][at10]):.3f} % after 10 s (from "
+        f"{100 * abs(e45['epsilon_r'][0]):.2f} %, {100 * abs(e45['epsilon_b'][0]):.2f} %); "
+        f"final |epsilon_r| = {100 * abs(e45['epsilon_r'][-1]):.2e} %, "
+        f"|epsilon_b| = {100 * abs(e45['epsilon_b'][-1]):.2e} %; largest position error in the "
+        f"second half (between fixes too) {1e3 * posture_tail:.3f} mm; encoder quantization "
+        "(1 pulse = 21.5 µm) is the error left, so 'exact' means below 0.01 %."
+    )
+
+    # -- Table 4.1 ----------------------------------------------------------------------------
+    table41 = observability_table()
+    values = table41["two-step (gamma_r, gamma_b)"].to_numpy()
+    ours["Table 4.1 straight line"] = _verdict_rank(float(values[0]))
+    ours["Table 4.1 turning on the spot"] = float(values[1])
+    ours["Table 4.1 constant turning"] = float(values[2])
+
+    # -- tables ---------------------------------------------------------------------------
+    m_a, s_a = last_samples(mc["epsilon_a"])
+    summary = pd.DataFrame(
+        [
+            {"factor": "gamma_a (step 1)", "S(0) [%]": 100 * np.mean(np.abs(mc["epsilon_a"][:, 0])),
+             "S(M) [%]": 100 * np.mean(np.abs(mc["epsilon_a"][:, -1])),
+             "improvement": improvement(mc["epsilon_a"]), "thesis": 54.0},
+            {"factor": "gamma_r (two-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["two_r"][:, 0])),
+             "S(M) [%]": 100 * final["two_r"], "improvement": improvement(mc["two_r"]),
+             "thesis": 75.0},
+            {"factor": "gamma_b (two-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["two_b"][:, 0])),
+             "S(M) [%]": 100 * final["two_b"], "improvement": improvement(mc["two_b"]),
+             "thesis": 81.0},
+            {"factor": "gamma_r (one-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["one_r"][:, 0])),
+             "S(M) [%]": 100 * final["one_r"], "improvement": improvement(mc["one_r"]),
+             "thesis": math.nan},
+            {"factor": "gamma_b (one-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["one_b"][:, 0])),
+             "S(M) [%]": 100 * final["one_b"], "improvement": improvement(mc["one_b"]),
+             "thesis": math.nan},
+        ]
+    ).set_index("factor")
+    notes.append(
+        f"Step 1, last 50 samples (4.24): mean |m| = {100 * m_a:.4f} %, mean sigma = "
+        f"{100 * s_a:.5f} % (the thesis's values were lost)."
+    )
+    tables = [Table("Monte Carlo improvement factors S(0)/S(M) (4.23)", summary.round(5)),
+              Table("Table 4.1 (reconstruction): observability condition numbers", table41)]
+    if not quick:
+        tables.append(Table("Sensitivity of the factors to the guessed camera noise "
+                            "(20 runs per level)", sensitivity(runs=20)))
+
+    result = StudyResult.from_reference(
+        "odometry_calibration", ours, tables=tables,
+        figures=_figures(fig42, mc, fig45), notes=notes,
+    )
+    result.data.update({"monte_carlo": mc, "fig42": fig42, "fig45": fig45})
+    return result
+
+
+def sensitivity(runs: int = 20, scales: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0)) -> pd.DataFrame:
+    """Improvement factors when the camera noise and quantization are scaled by ``scales``."""
+    rows = []
+    for scale in scales:
+        setup = replace(
+            SETUP,
+            camera_position_std=SETUP.camera_position_std * scale,
+            camera_heading_std=SETUP.camera_heading_std * scale,
+            camera_position_resolution=SETUP.camera_position_resolution * scale,
+            camera_heading_resolution=SETUP.camera_heading_resolution * scale,
+        )
+        mc = monte_carlo(runs, seed=3000, setup=setup)
+        rows.append({"camera position std [mm]": 1e3 * setup.camera_position_std,
+                     "camera heading std [mrad]": 1e3 * setup.camera_heading_std,
+                     "gamma_a (54)": improvement(mc["epsilon_a"]),
+                     "gamma_r (75)": improvement(mc["two_r"]),
+                     "gamma_b (81)": improvement(mc["two_b"]),
+                     "gamma_r one-step": improvement(mc["one_r"]),
+                     "gamma_b one-step": improvement(mc["one_b"])})
+    return pd.DataFrame(rows).round(2)
+
+
+def _figures(fig42: dict[str, Any], mc: dict[str, Any], fig45: dict[str, Any]) -> dict[str, Any]:
+    from matplotlib.figure import Figure
+
+    figures: dict[str, Any] = {}
+    t1 = mc["step1_time"]
+    fig = Figure(figsize=(6, 3))
+    ax = fig.subplots()
+    ax.plot(t1, 100 * fig42["epsilon_a"])
+    ax.set(xlabel="Time [s]", ylabel="epsilon_a(k) [%]", title="Fig 4.2: one realization, step 1")
+    figures["fig_4_2"] = fig
+
+    fig = Figure(figsize=(10, 5))
+    axes = fig.subplots(2, 2)
+    axes[0, 0].plot(t1, 1e3 * mc["distance_error"].mean(axis=0))
+    axes[0, 0].set(ylabel="Dist. error [mm]", title="Fig 4.3a: averages over the runs")
+    axes[1, 0].plot(t1, 100 * np.mean(np.abs(mc["epsilon_a"]), axis=0))
+    axes[1, 0].set(xlabel="Time [s]", ylabel="S_a(k) [%]")
+    runs = np.arange(mc["epsilon_a"].shape[0])
+    axes[0, 1].plot(runs, np.log10(np.abs(mc["epsilon_a"][:, 0])), "x", label="initial")
+    axes[0, 1].plot(runs, np.log10(np.abs(mc["epsilon_a"][:, -1])), "s", mfc="none",
+                    label="final")
+    axes[0, 1].set(xlabel="Simulations", ylabel="log10 |epsilon_a|", title="Fig 4.3b")
+    axes[0, 1].legend()
+    axes[1, 1].axis("off")
+    fig.tight_layout()
+    figures["fig_4_3"] = fig
+
+    t2 = fig45["time"]
+    e45 = fig45["two-step"]
+    fig = Figure(figsize=(10, 5))
+    axes = fig.subplots(2, 2)
+    axes[0, 0].plot(t2, 100 * e45["epsilon_r"])
+    axes[0, 0].set(ylabel="epsilon_r(k) [%]", title="Fig 4.5: noiseless fixes")
+    axes[1, 0].plot(t2, 100 * e45["epsilon_b"])
+    axes[1, 0].set(xlabel="Time [s]", ylabel="epsilon_b(k) [%]")
+    axes[0, 1].plot(fig45["path"][:, 0], fig45["path"][:, 1])
+    axes[0, 1].set(xlabel="x [m]", ylabel="y [m]", title="Fig 4.4: square path (true)")
+    axes[0, 1].set_aspect("equal", adjustable="datalim")
+    axes[1, 1].semilogy(t2, 1e3 * np.maximum(np.hypot(*e45["posture_error"][:, :2].T), 1e-9))
+    axes[1, 1].set(xlabel="Time [s]", ylabel="position error [mm]")
+    fig.tight_layout()
+    figures["fig_4_5"] = fig
+
+    t2 = mc["step2_time"]
+    fig = Figure(figsize=(7, 5))
+    axes = fig.subplots(2, 1, sharex=True)
+    for key, label in (("two_r", "two-step"), ("one_r", "one-step (Larsen 1998)")):
+        axes[0].plot(t2, 100 * np.mean(np.abs(mc[key]), axis=0), label=label)
+    for key, label in (("two_b", "two-step"), ("one_b", "one-step (Larsen 1998)")):
+        axes[1].plot(t2, 100 * np.mean(np.abs(mc[key]), axis=0), label=label)
+    axes[0].set(ylabel="S_r(k) [%]", title="Fig 4.6: Monte Carlo averages", yscale="log")
+    axes[1].set(xlabel="Time [s]", ylabel="S_b(k) [%]", yscale="log")
+    axes[0].legend()
+    figures["fig_4_6"] = fig
+    return figures
