@@ -269,7 +269,7 @@ def test_cautious_gain_and_locus() -> None:
     det = m[0] * 0.125 / 3
     k = int(np.argmin(np.abs(tr**2 - 4 * det)))
     assert tr[k] / 2 == pytest.approx(-0.036, abs=1e-3)
-    assert 4.5 < g[k] < 5.5
+    assert g[k] == pytest.approx(5.0, abs=0.01)          # Fig 2.24: gamma ~ 5
     np.testing.assert_allclose(locus[-1], [-1 / 3, 0.0], atol=1e-7)   # eig(F) as gamma -> inf
 
 

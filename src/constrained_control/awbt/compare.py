@@ -70,6 +70,7 @@ from constrained_control.core.errors import (
 )
 from constrained_control.core.plant import LinearPlant
 from constrained_control.core.validation import as_positive
+from constrained_control.sim.batch import simulate_batch
 from constrained_control.sim.metrics import performance_index
 from constrained_control.sim.scenario import Scenario
 from constrained_control.sim.simulator import as_plant, simulate
@@ -223,8 +224,6 @@ def _run(plant: Any, controllers: list[Any], actuators: list[Actuator],
     if not controllers:
         return []
     if isinstance(plant, LinearPlant):
-        from constrained_control.sim.batch import simulate_batch
-
         return simulate_batch(plant, controllers, actuators, scenarios)
     return [
         simulate(plant, c, a, s, record_info=False)

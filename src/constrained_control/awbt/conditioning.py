@@ -13,7 +13,8 @@ Kothare et al. 1994) conditions a reference *filter* instead. The controller is:
     xf' = Ff xf + Gf r                                              (2.55)
     u   = H xc + Hf xf + Jf r - Jy y                                (2.56)
 
-and the filter is driven by the realizable filtered reference ``r_r = r + Jf^-1 (u_hat - u)``
+(the signs are lost in the text; they are those of (2.20)-(2.21)), and the filter is driven by
+the realizable filtered reference ``r_r = r + Jf^-1 (u_hat - u)``
 (2.57), which gives (2.58)-(2.61)::
 
     xf' = (Ff - Gf Jf^-1 Hf) xf - Gf Jf^-1 H xc + Gf Jf^-1 u_hat + Gf Jf^-1 Jy y   (2.59)

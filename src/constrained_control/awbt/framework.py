@@ -367,9 +367,11 @@ class KothareController(LinearLawController):
     ``linear_law()`` for the simulator's batch fast path). With ``Lambda2 = 0`` the output is
     ``u_c = H xc + Jr r - Jy y``. With ``Lambda2 != 0`` the output is
     ``u = K2 u_c + (I - K2) sat(u)``, ``K2 = (I + Lambda2)^-1``, solved with the ``actuator``'s
-    magnitude limits (for a diagonal ``0 < K2 <= I`` the applied input is then
-    ``sat(u_c)``, whatever the rate limits; the batch fast path, which applies the actuator
-    to ``u_c``, gives the same applied input and plant response).
+    magnitude limits. The state update uses ``u_hat - u_c`` and is exact whatever the
+    actuator did. For a diagonal ``0 < K2 <= I`` the command lies between ``u_c`` and the
+    limit it exceeds, so the actuator applies the same input to it as to ``u_c`` (also with
+    rate limits): the batch fast path, which applies the actuator to ``u_c``, gives the same
+    plant response (only the recorded command differs).
 
     Parameters
     ----------
