@@ -25,7 +25,8 @@ def pid():
     )
 
 
-def test_batch_equals_general_loop_to_1e9():
+@pytest.mark.parametrize("copies", [1, 4], ids=["block-diagonal path", "stacked path"])
+def test_batch_equals_general_loop_to_1e9(copies):
     plant = LinearPlant(A_TANK, [[0.05], [0.0]], [[0.0, 1.0]])
     gains = [None, [[0.05161], [-0.05768]], [[0.34809], [-0.01301]]]
     controllers = [StateSpaceController(pid(), M, sample_time=0.05) for M in gains]
@@ -41,8 +42,10 @@ def test_batch_equals_general_loop_to_1e9():
         ),
         Scenario(100.0, reference=1.5),
     ]
-    batch = simulate_batch(plant, controllers, actuators, scenarios)
-    for c, a, s, fast in zip(controllers, actuators, scenarios, batch, strict=True):
+    batch = simulate_batch(plant, controllers * copies, actuators * copies, scenarios * copies)
+    assert len(batch) == 3 * copies
+    for c, a, s, fast in zip(controllers * copies, actuators * copies, scenarios * copies, batch,
+                             strict=True):
         slow = simulate(plant, c, a, s)
         assert fast.y.shape == slow.y.shape
         for name in ("y", "x", "u_cmd", "u_applied", "y_measured", "r"):
@@ -60,3 +63,18 @@ def test_batch_rejects_nonlinear_controllers_clearly():
     plant = LinearPlant([[0.0]], [[1.0]], [[1.0]])
     with pytest.raises(TypeError, match="controllers\\[0\\]"):
         simulate_batch(plant, [StaticGain(1.0)], Actuator(-1, 1), Scenario(1.0))
+
+
+def test_batch_equals_general_loop_with_feedthrough():
+    # y = C x + D u(k-1): the fast path must handle the held-input term like the general loop
+    plant = LinearPlant([[-0.5, 0.2], [0.0, -1.0]], [[1.0], [0.5]], [[1.0, 0.0]], [[0.3]])
+    pi = TwoDofController([[0.0]], [[1.0]], [[1.0]], [[0.8]], [[1.5]], [[1.5]])
+    ctrl = StateSpaceController(pi, [[0.4]], sample_time=0.1)
+    act = Actuator(-0.5, 0.5, rate_upper=2.0)
+    scenario = Scenario(30.0, reference=steps([(0, 1.0), (10, -1.0)]), loads=[(5.0, [0.2])],
+                        initial_input=[0.1], noise=GaussianNoise(0.02, 7))
+    fast = simulate_batch(plant, [ctrl, ctrl], act, [scenario, scenario])[1]
+    slow = simulate(plant, ctrl, act, scenario)
+    for name in ("y", "x", "u_cmd", "u_applied", "y_measured"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), atol=1e-9, rtol=0)
+    assert np.max(np.abs(fast.u_cmd - fast.u_applied)) > 0.1

@@ -243,7 +243,10 @@ class Actuator:
         >>> Actuator(-1, 1, rate_upper=2.0).apply([1.0], u_prev=[0.0], dt=0.1)
         array([0.2])
         """
-        lower, upper = self.rate_bounds(u_prev, dt)
+        if u_prev is None or not self._rate_limited:
+            lower, upper = self.u_min, self.u_max
+        else:
+            lower, upper = self.rate_bounds(u_prev, dt)
         command = np.asarray(u_cmd, dtype=float)
         # A NaN command is never passed on: it holds the previous input (or 0 clipped).
         if not np.isfinite(command).all():

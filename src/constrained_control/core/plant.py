@@ -148,14 +148,17 @@ class LinearPlant(Plant):
         return plant
 
     def discrete_matrices(self, dt: float) -> tuple[FloatArray, FloatArray]:
-        """``(Ad, Bd)`` of one sample: exact ZOH for a continuous plant (cached)."""
+        """``(Ad, Bd)`` of one sample: exact ZOH for a continuous plant (cached per ``dt``)."""
+        cached = self._discrete_cache.get(dt)
+        if cached is not None:
+            return cached
         step = self.check_sample_time(dt)
         if isinstance(self.timebase, Discrete):
-            return self.A, self.B
-        key = round(step, 15)
-        if key not in self._discrete_cache:
-            self._discrete_cache[key] = zoh_matrices(self.A, self.B, step)
-        return self._discrete_cache[key]
+            matrices = (self.A, self.B)
+        else:
+            matrices = zoh_matrices(self.A, self.B, step)
+        self._discrete_cache[dt] = matrices
+        return matrices
 
     def measure(self, t: float, x: FloatArray, u_prev: FloatArray) -> FloatArray:
         return self.C @ x + self.D @ u_prev

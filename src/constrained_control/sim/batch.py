@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from constrained_control.core.actuator import Actuator, nonempty_interval
 from constrained_control.core.controller import Controller
@@ -167,45 +168,112 @@ def simulate_batch(
     rate_limited = bool(np.any(np.isfinite(du_min)) or np.any(np.isfinite(du_max)))
 
     Ad, Bd = model.discrete_matrices(dt)
-    AdT, BdT, CT, DT = Ad.T, Bd.T, model.C.T, model.D.T
+    C, D = model.C, model.D
+    has_feedthrough = bool(np.any(D != 0))
+    n = nx + nc
+    # The loop as one augmented state z = (x, xc) per run (y = C x + D u_hold(k-1)):
+    #   u_cmd(k)  = Kz z(k) + Ku u_app(k-1) + off_u(k)
+    #   z(k+1)    = Az z(k) + Bz u_app(k) + Ez u_app(k-1) + off_z(k)
+    # where off_u, off_z collect the reference, noise, load and impulse terms, computed for
+    # whole chunks of samples at once outside the per-sample loop.
+    Dr = Out[:, :, nc : nc + nr]
+    Dy = Out[:, :, nc + nr :]
+    Gr = Upd[:, :, nc : nc + nr]
+    Gy = Upd[:, :, nc + nr : nc + nr + ny]
+    Kz = np.concatenate([Dy @ C, Out[:, :, :nc]], axis=2)
+    AB = np.zeros((runs, n, n + nu))
+    AB[:, :nx, :nx] = Ad
+    AB[:, nx:, :nx] = Gy @ C
+    AB[:, nx:, nx:n] = Upd[:, :, :nc]
+    AB[:, :nx, n:] = Bd
+    AB[:, nx:, n:] = Upd[:, :, nc + nr + ny :]
+    Ku = Dy @ D  # (runs, nu, nu)
+    Ez = np.concatenate([np.zeros((runs, nx, nu)), Gy @ D], axis=1)
+    Az, Bz = AB[:, :, :n], AB[:, :, n:]
 
-    X = np.zeros((runs, samples, nx))
-    Y = np.zeros((runs, samples, ny))
-    Ym = np.zeros((runs, samples, ny))
-    Uc = np.zeros((runs, samples, nu))
-    Ua = np.zeros((runs, samples, nu))
+    # Time-major records; the state of all runs is one flat vector w = (z_1..z_R, u_1..u_R).
+    Z = np.zeros((samples, runs * n))
+    Uc = np.zeros((samples, runs * nu))
+    Ua = np.zeros((samples, runs * nu))
+    # the held input before each sample's measurement: u_hold(k-1) = u_app(k-1) + load(k-1)
+    load_before = np.concatenate([np.zeros((runs, 1, nu)), L[:, :-1]], axis=1)
 
     x = X0 + Imp[:, 0]
-    u_hold = np.where(has_prev[:, None], U_prev, 0.0)
-    u_prev = U_prev.copy()
-    signals = np.zeros((runs, nc + nr + ny + nu))
-    # Initial controller states: bumpless start from u(-1) where the scenario gives it.
     xc = np.zeros((runs, nc))
     if np.any(has_prev):
-        y0 = x @ CT + u_hold @ DT + Noise[:, 0]
+        # bumpless start from u(-1) where the scenario gives it
+        y0 = x @ C.T + U_prev @ D.T + Noise[:, 0]
         for b in np.nonzero(has_prev)[0]:
             xc[b, : laws[b].n_states] = controllers[b].initial_state(R[b, 0], y0[b], U_prev[b])
-    signals[:, :nc] = xc
-    out_view = signals[:, : nc + nr + ny, None]
-    for k in range(samples):
-        y = x @ CT + u_hold @ DT
-        y_meas = y + Noise[:, k]
-        signals[:, nc : nc + nr] = R[:, k]
-        signals[:, nc + nr : nc + nr + ny] = y_meas
-        u_cmd = np.matmul(Out, out_view)[:, :, 0]
-        lower, upper = u_min, u_max
-        if rate_limited:
-            active = has_prev[:, None] | (k > 0)
-            lower = np.where(active, np.maximum(u_min, u_prev + du_min), u_min)
-            upper = np.where(active, np.minimum(u_max, u_prev + du_max), u_max)
-            lower, upper = nonempty_interval(lower, upper, u_prev, u_min, u_max)
-        u_app = np.clip(u_cmd, lower, upper)
-        signals[:, nc + nr + ny :] = u_app
-        signals[:, :nc] = np.matmul(Upd, signals[:, :, None])[:, :, 0]
-        X[:, k], Y[:, k], Ym[:, k], Uc[:, k], Ua[:, k] = x, y, y_meas, u_cmd, u_app
-        u_hold = u_app + L[:, k]
-        x = x @ AdT + u_hold @ BdT + Imp[:, k + 1]
-        u_prev = u_app
+    w = np.zeros(runs * (n + nu))
+    zv, uv = w[: runs * n], w[runs * n :]
+    zv[:] = np.concatenate([x, xc], axis=1).reshape(-1)
+    uv[:] = U_prev.reshape(-1)  # u_app(-1): the scenario's initial input, else 0
+    z3, u3 = zv.reshape(runs, n, 1), uv.reshape(runs, nu, 1)
+    lo_mag, hi_mag = u_min.reshape(-1), u_max.reshape(-1)
+    lo_rate, hi_rate = du_min.reshape(-1), du_max.reshape(-1)
+    prev_flag = np.repeat(has_prev, nu)
+    # Few small runs: one block-diagonal matrix product per stage is cheapest; many runs:
+    # stacked (batched) products.
+    block = runs * (n + nu) <= 48
+    if block:
+        Kb = scipy.linalg.block_diag(*Kz)
+        ABb = np.hstack([scipy.linalg.block_diag(*Az), scipy.linalg.block_diag(*Bz)])
+        Kub = scipy.linalg.block_diag(*Ku)
+        Ezb = scipy.linalg.block_diag(*Ez)
+    any_prev = bool(np.any(has_prev))
+    chunk = 2048
+    for c0 in range(0, samples, chunk):
+        c1 = min(samples, c0 + chunk)
+        seen = Noise[:, c0:c1] + load_before[:, c0:c1] @ D.T  # noise + D load(k-1)
+        off_u = np.einsum("bij,bkj->kbi", Dr, R[:, c0:c1]) + np.einsum(
+            "bij,bkj->kbi", Dy, seen
+        )
+        off_u = off_u.reshape(c1 - c0, runs * nu)
+        off_z = np.zeros((c1 - c0, runs, n))
+        off_z[:, :, :nx] = (L[:, c0:c1] @ Bd.T + Imp[:, c0 + 1 : c1 + 1]).transpose(1, 0, 2)
+        off_z[:, :, nx:] = np.einsum("bij,bkj->kbi", Gr, R[:, c0:c1]) + np.einsum(
+            "bij,bkj->kbi", Gy, seen
+        )
+        off_z = off_z.reshape(c1 - c0, runs * n)
+        for k in range(c0, c1):
+            j = k - c0
+            Z[k] = zv
+            if block:
+                u_cmd = Kb @ zv + off_u[j]
+                if has_feedthrough:
+                    u_cmd += Kub @ uv
+            else:
+                u_cmd = np.matmul(Kz, z3).reshape(-1) + off_u[j]
+                if has_feedthrough:
+                    u_cmd += np.matmul(Ku, u3).reshape(-1)
+            if rate_limited and (k > 0 or any_prev):
+                active = prev_flag | (k > 0)
+                lower = np.where(active, np.maximum(lo_mag, uv + lo_rate), lo_mag)
+                upper = np.where(active, np.minimum(hi_mag, uv + hi_rate), hi_mag)
+                lower, upper = nonempty_interval(lower, upper, uv, lo_mag, hi_mag)
+                u_app = np.minimum(np.maximum(u_cmd, lower), upper)
+            else:
+                u_app = np.minimum(np.maximum(u_cmd, lo_mag), hi_mag)
+            Uc[k] = u_cmd
+            Ua[k] = u_app
+            if block:
+                z_next = off_z[j] + (Ezb @ uv if has_feedthrough else 0.0)
+                uv[:] = u_app
+                z_next = z_next + ABb @ w
+            else:
+                z_next = off_z[j] + (np.matmul(Ez, u3).reshape(-1) if has_feedthrough else 0.0)
+                uv[:] = u_app
+                z_next = z_next + np.matmul(Az, z3).reshape(-1) + np.matmul(Bz, u3).reshape(-1)
+            zv[:] = z_next
+
+    Z = Z.reshape(samples, runs, n).transpose(1, 0, 2)
+    Uc = Uc.reshape(samples, runs, nu).transpose(1, 0, 2)
+    Ua = Ua.reshape(samples, runs, nu).transpose(1, 0, 2)
+    X = Z[:, :, :nx]
+    u_before = np.concatenate([U_prev[:, None, :], Ua[:, :-1]], axis=1) + load_before
+    Y = X @ C.T + u_before @ D.T
+    Ym = Y + Noise
 
     names = {"x": model.state_names, "u": model.input_names, "y": model.output_names}
     return [
