@@ -59,6 +59,7 @@ from constrained_control.report.html import ReportInfo
 from constrained_control.report.outcome import StudyOutcome, run_outcome
 from constrained_control.report.writer import check_output_folder, write_report
 from constrained_control.studies import registry
+from constrained_control.studies.base import load_reference
 
 PROGRAM = "constrained-control"
 DEFAULT_OUT = Path("constrained-control-report")
@@ -316,16 +317,20 @@ def _write_json(path: Path, document: dict[str, Any]) -> None:
 
 @app.command("list")
 def list_studies() -> None:
-    """List the registered studies with their thesis sections."""
-    table = Table(title="Thesis studies")
-    table.add_column("Study", no_wrap=True)
+    """List the registered studies: thesis section, title, number of thesis values, status."""
+    table = Table(title="Thesis studies", caption="Values: thesis numbers the study checks")
+    table.add_column("Study")
     table.add_column("Section", no_wrap=True)
-    table.add_column("Title")
+    table.add_column("Values", justify="right", no_wrap=True)
     table.add_column("Status", no_wrap=True)
     for name, info in registry.STUDIES.items():
         ready = _module_written(info.module)
-        table.add_row(escape(name), escape(info.section), escape(info.title),
-                      "[green]ready[/]" if ready else "[yellow]not written yet[/]")
+        try:
+            count = str(len(load_reference(name).get("checks", [])))
+        except (InvalidArgumentError, ValueError):  # no reference file yet, or unreadable
+            count = "–"
+        table.add_row(f"[bold]{escape(name)}[/]\n{escape(info.title)}", escape(info.section),
+                      count, "[green]ready[/]" if ready else "[yellow]not written yet[/]")
     Console().print(table)
 
 
