@@ -313,6 +313,7 @@ class PredictiveController(Controller):
             solution, qp_name = soft, "softened"
         base["status"] = solution.status
         base["iterations"] = solution.iterations
+        base.update(solution.extra)
         if solution.success:
             moves = solution.x
             rows = solution.active_rows.size

@@ -85,14 +85,16 @@ class QPSolution:
     x : numpy.ndarray
         Primal solution (NaN when the solver produced none).
     status : str
-        ``"optimal"``, ``"infeasible"``, ``"iteration_limit"``, ``"inaccurate"`` or
-        ``"failed: ..."``.
+        ``"optimal"``, ``"suboptimal"`` (a feasible point from a suboptimal backend),
+        ``"infeasible"``, ``"iteration_limit"``, ``"inaccurate"`` or ``"failed: ..."``.
     iterations : int
         Solver iterations.
     active_bounds, active_rows : numpy.ndarray
         Active set at the solution (``+1`` upper, ``-1`` lower, ``0`` inactive).
     solver : str
         Backend name.
+    extra : dict
+        Backend-specific diagnostics, copied into the controller's ``info``.
     """
 
     x: FloatArray
@@ -105,8 +107,8 @@ class QPSolution:
 
     @property
     def success(self) -> bool:
-        """True for an optimal solution with finite numbers."""
-        return self.status == "optimal" and bool(np.all(np.isfinite(self.x)))
+        """True for an optimal (or, from a suboptimal backend, a feasible) finite solution."""
+        return self.status in ("optimal", "suboptimal") and bool(np.all(np.isfinite(self.x)))
 
 
 def _flags(lam: FloatArray, tol: float = 0.0) -> np.ndarray:
