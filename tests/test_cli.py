@@ -95,6 +95,7 @@ def test_reproduce_writes_results_json_with_the_checks(fake_registry, tmp_path, 
     assert study["title"] == "Fake study fake_ok"
     assert isinstance(study["seconds"], float) and study["seconds"] >= 0.0
     assert study["checks"] == EXPECTED_HELD_JSON
+    assert 'id="not-held"' not in (out / "index.html").read_text(encoding="utf-8")
     stdout = capsys.readouterr().out
     assert "fake_ok" in stdout and "3 / 3" in stdout
 
@@ -110,7 +111,9 @@ def test_index_and_study_page_show_every_number(fake_registry, tmp_path):
         assert f'<td class="num">{shown}</td>' in index
     assert index.count('<td class="text">Hanus</td>') == 2
     assert index.count('class="status">holds<') == 3
-    assert index.count('class="status">does not hold<') == 1
+    # The failing check appears twice: under "Checks that do not hold" and in its study.
+    assert index.count('class="status">does not hold<') == 2
+    assert index.count('<table id="not-held">') == 1
     assert 'href="fake_ok.html"' in index and 'href="fake_off.html"' in index
     assert "<link" not in index and "http://" not in index and "https://" not in index
     page = (out / "fake_ok.html").read_text(encoding="utf-8")

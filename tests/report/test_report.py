@@ -120,7 +120,9 @@ def test_report_pages_hold_every_number_and_colour_verdicts(tmp_path):
     # One row per study; one per check plus one for the failed study.
     assert index.rows["studies"] == ["held", "fail", "error"]
     assert index.rows["checks"] == ["held", "held", "held", "fail", "error"]
+    assert index.rows["not-held"] == ["fail"]  # the one check off, listed first
     text = (out / "index.html").read_text(encoding="utf-8")
+    assert "<h2>Checks that do not hold (1)</h2>" in text
     assert "3 of 4 checks hold across 2 studies; 1 study failed to run" in text
     # ours - thesis = 0.004 on 1.11, i.e. +0.36 %; 0.40 - 0.25 = +0.15, +60 %.
     assert '+0.004<span class="relative">(+0.36 %)</span>' in text

@@ -20,9 +20,11 @@ from __future__ import annotations
 
 import html
 import math
+import platform
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from importlib import metadata
 
 import pandas as pd
 
@@ -43,6 +45,8 @@ class ReportInfo:
         The library version that produced the report.
     generated : str
         UTC time stamp; defaults to now.
+    environment : str
+        Python and key package versions; defaults to the running interpreter's.
     """
 
     quick: bool = False
@@ -50,6 +54,24 @@ class ReportInfo:
     generated: str = field(
         default_factory=lambda: datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     )
+    environment: str = field(default_factory=lambda: environment())
+
+
+def environment() -> str:
+    """Python, platform and the versions of the numerical packages, for the report footer.
+
+    Examples
+    --------
+    >>> environment().startswith("Python 3.")
+    True
+    """
+    versions = [f"Python {platform.python_version()}", platform.platform(terse=True)]
+    for package in ("numpy", "scipy", "control", "matplotlib", "daqp", "osqp", "casadi"):
+        try:
+            versions.append(f"{package} {metadata.version(package)}")
+        except metadata.PackageNotFoundError:
+            continue
+    return " · ".join(versions)
 
 
 THESIS = "M. Bak, <i>Control of Systems with Constraints</i>, Ph.D. thesis, DTU, 2000"
@@ -226,6 +248,16 @@ def render_index(outcomes: Sequence[StudyOutcome], info: ReportInfo) -> str:
     for outcome in outcomes:
         parts.append(_study_row(outcome))
     parts.append("</tbody></table>")
+    off = [(outcome, check) for outcome in outcomes for check in outcome.checks
+           if not check.holds]
+    if off:  # the problems first, so nobody has to scroll through the held ones to find them
+        parts.append(f"<h2>Checks that do not hold ({len(off)})</h2>")
+        head = _CHECKS_HEAD.replace("<th>Quantity</th>", "<th>Study</th><th>Quantity</th>")
+        parts.append(f'<div class="scroll"><table id="not-held">{head}<tbody>')
+        for outcome, check in off:
+            link = f'<a href="{_e(page_name(outcome.name))}">{_e(outcome.name)}</a>'
+            parts.append(_check_row(check).replace("<td", f"<td>{link}</td><td", 1))
+        parts.append("</tbody></table></div>")
     parts.append("<h2>Thesis numbers beside ours</h2>")
     parts.append(f'<div class="scroll"><table id="checks">{_CHECKS_HEAD}')
     for outcome in outcomes:
@@ -320,7 +352,8 @@ def _document(title: str, body: str, info: ReportInfo) -> str:
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>{_e(title)}</title><style>{CSS}</style></head><body><main>{body}"
         f"<footer>constrained-control {_e(info.version)} · generated {_e(info.generated)}"
-        f" · {THESIS}</footer></main><script>{IMAGE_SCRIPT}</script></body></html>\n"
+        f" · {THESIS}<br>{_e(info.environment)}</footer></main>"
+        f"<script>{IMAGE_SCRIPT}</script></body></html>\n"
     )
 
 
