@@ -273,3 +273,13 @@ def test_every_study_page_renders_in_headless_chromium(tmp_path):
     for outcome in outcomes:
         figures = len(outcome.result.figures) if outcome.result is not None else 0
         _assert_figures_rendered(out, f"{outcome.name}.html", figures, tmp_path)
+
+
+def test_figure_files_never_clash_across_studies(tmp_path):
+    # "a" + "b c" and "a-b" + "c" both slug to a-b-c.png: the second gets a suffix.
+    first = StudyResult("a", "A", "1", checks=[], figures={"b c": _response_figure(1.0)})
+    second = StudyResult("a-b", "AB", "1", checks=[], figures={"c": _response_figure(2.0)})
+    out = write_report([StudyOutcome.from_result(first), StudyOutcome.from_result(second)],
+                       tmp_path / "report")
+    assert sorted(path.name for path in out.glob("*.png")) == ["a-b-c-2.png", "a-b-c.png"]
+    assert 'src="a-b-c-2.png"' in (out / "a-b.html").read_text(encoding="utf-8")

@@ -65,7 +65,11 @@ def slug(text: str) -> str:
 
 
 def save_figures(
-    figures: Mapping[str, Any], folder: Path, prefix: str, dpi: int = DPI
+    figures: Mapping[str, Any],
+    folder: Path,
+    prefix: str,
+    dpi: int = DPI,
+    taken: set[str] | None = None,
 ) -> list[SavedFigure]:
     """Write every figure as ``<prefix>-<slug of its name>.png`` in ``folder``.
 
@@ -79,6 +83,9 @@ def save_figures(
         File-name prefix, normally the study's name.
     dpi : int
         Resolution in dots per inch.
+    taken : set of str, optional
+        File names already used in ``folder`` (by other studies); a clash gets a numeric
+        suffix. The set is updated with the names written here.
 
     Returns
     -------
@@ -86,7 +93,7 @@ def save_figures(
         In the order of ``figures``; a figure whose ``savefig`` raised has ``error`` set.
     """
     saved = []
-    used: set[str] = set()
+    used = taken if taken is not None else set()
     for name, figure in figures.items():
         stem = f"{slug(prefix)}-{slug(str(name))}"
         filename, counter = f"{stem}.png", 2

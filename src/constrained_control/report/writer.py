@@ -131,8 +131,9 @@ def _build(
         raise InvalidArgumentError("outcomes", "distinct study names other than 'index'", names)
     (build / MARKER).write_text("Written by constrained-control; this folder may be replaced.\n",
                                 encoding="utf-8")
+    taken: set[str] = set()  # figure files of all studies share the folder
     for outcome in outcomes:
-        figures = (save_figures(outcome.result.figures, build, outcome.name)
+        figures = (save_figures(outcome.result.figures, build, outcome.name, taken=taken)
                    if outcome.result is not None else [])
         _write_text(build / page_name(outcome.name), render_study_page(outcome, figures, info))
         if progress is not None:
