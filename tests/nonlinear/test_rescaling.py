@@ -152,3 +152,20 @@ def test_design_errors():
         RescalingController([L1, L2], UNIT, lyapunov=np.diag([1.0, -1.0]))
     with pytest.raises(DesignError, match="negative semidefinite"):
         RescalingController([L1, L2], UNIT, lyapunov=np.diag([5.0, 1.0]))
+
+
+def test_feedback_scaling_keeps_the_plant_dynamics_and_bounds_the_feedback():
+    a = np.array([1.0, 1.5])  # open-loop stable companion plant
+    L = np.array([1.0, 1.5])  # closed loop s^2 + 3 s + 2
+    ctrl = RescalingController(L, UNIT, coefficients=a, scaling="feedback", adaptation_rate=0.0,
+                               initial_level=0.5)
+    rng = np.random.default_rng(7)
+    state = RescalingState(0.5)
+    for x in states(rng, 500, 2, 1e3):
+        rho = ctrl.factor(state, [0.0], x)
+        u = ctrl.output(state, [0.0], x)[0]
+        # u = -L K(rho)^-1 x and |u| <= sqrt(level) sum |l_i| sqrt((P^-1)_ii)
+        assert u == pytest.approx(-(L / rho ** np.array([2.0, 1.0])) @ x)
+        assert abs(u) <= ctrl.input_bound(0.5) + 1e-12
+    with pytest.raises(ValueError, match="scaling"):
+        RescalingController(L, UNIT, scaling="quadratic")

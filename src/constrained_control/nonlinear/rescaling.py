@@ -224,6 +224,13 @@ class RescalingController(Controller):
     lyapunov : array_like, shape (n, n), optional
         ``P`` of ``V = z' P z``; default :func:`lyapunov_matrix` with ``Q = I``. It must satisfy
         ``A_cl' P + P A_cl <= 0`` and ``DP + PD > 0``.
+    scaling : {"poles", "feedback"}
+        ``"poles"`` (default): ``L(rho)`` of (2.169), every closed-loop pole divided by rho (the
+        term ``a' e`` that cancels the plant's own dynamics is not bounded);
+        ``"feedback"``: ``u = a_1 r - L K(rho)^-1 e``, only the feedback is dilated, the plant
+        keeps its own dynamics (for the open-loop stable family (2.136) of the thesis) and
+        ``|u - a_1 r| <= sqrt(level) sum_i |l_i| sqrt((P^-1)_ii)``; its stability for rho > 1 is
+        not covered by ``P`` (check it by simulation). The same for a chain (``a = 0``).
     initial_level : float
         ``level(0)`` (thesis: 2); choose it large, the law only lowers it.
     adaptation_rate : float
@@ -250,6 +257,7 @@ class RescalingController(Controller):
         actuator: Actuator,
         coefficients: Any = None,
         lyapunov: Any = None,
+        scaling: str = "poles",
         initial_level: float = 2.0,
         adaptation_rate: float = 0.5,
         sample_time: float = 0.01,
@@ -270,6 +278,9 @@ class RescalingController(Controller):
         else:
             P = as_matrix(lyapunov, "lyapunov", n, n)
             P = (P + P.T) / 2.0
+        if scaling not in ("poles", "feedback"):
+            raise InvalidArgumentError("scaling", "'poles' or 'feedback'", scaling)
+        self.scaling = scaling
         self._check_lyapunov(P)
         self.lyapunov = P
         self.actuator = actuator
@@ -318,6 +329,8 @@ class RescalingController(Controller):
 
     # -- bounds (2.151)-(2.153) -----------------------------------------------------------------
     def _closed_loop_coefficients(self) -> FloatArray:
+        if self.scaling == "feedback":
+            return self.gain  # u - a_1 r = -L z
         return self.coefficients + self.gain  # u = a'e - c'z with c = a + L
 
     def input_bound(self, level: float) -> float:
@@ -364,7 +377,10 @@ class RescalingController(Controller):
         reference, error = self._error(r, y)
         rho = rescaling_factor(error, state.level, self.lyapunov)
         # (2.143) u = -L(rho) e (+ a_1 r keeps the set point an equilibrium); L(rho) of (2.169)
-        gain = scaled_gain(self.gain, rho, self.coefficients)
+        if self.scaling == "feedback":
+            gain = scaled_gain(self.gain, rho)  # L K(rho)^-1 (2.140), plant dynamics kept
+        else:
+            gain = scaled_gain(self.gain, rho, self.coefficients)
         return float(self.coefficients[0] * reference - gain @ error), rho
 
     def output(self, state: Any, r: Any, y: Any) -> FloatArray:

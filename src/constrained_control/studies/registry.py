@@ -58,6 +58,7 @@ _ENTRIES = [
     StudyInfo("gain_scheduling", "Gain scheduling of a saturated integrator chain (Figs 2.13-2.19)", "2.4.2", "constrained_control.studies.gain_scheduling"),  # noqa: E501
     StudyInfo("rescaling", "Dynamic rescaling with an adaptive Lyapunov level (Fig 2.12)", "2.4.1", "constrained_control.studies.rescaling"),  # noqa: E501
     StudyInfo("double_tank_mpc", "Double tank, constrained predictive control vs AWBT (Figs 2.27-2.28)", "2.6.3", "constrained_control.studies.double_tank_mpc"),  # noqa: E501
+    StudyInfo("strategy_comparison", "Comparison of AWBT, MPC, rescaling and gain scheduling (Table 2.5, generated)", "2.5", "constrained_control.studies.strategy_comparison"),  # noqa: E501
 ]
 
 STUDIES: dict[str, StudyInfo] = {entry.name: entry for entry in _ENTRIES}
