@@ -189,3 +189,16 @@ class _TwoOutput(StaticGain):
 
     def __init__(self) -> None:
         super().__init__(1.0, T)
+
+
+def test_tracking_loop_and_switcher_pass_the_conformance_battery() -> None:
+    from tests.conformance.battery import check_controller
+
+    def loop(settings: PID, active: bool) -> TrackingLoop:
+        return TrackingLoop(PIDController(settings), PIDController(TRACKER), active=active)
+
+    check_controller(lambda: loop(FAST, False), [1.0], [0.2], [0.5])
+    check_controller(lambda: Switcher([loop(SLOW, True), loop(FAST, False)],
+                                      schedule=[(0.05, 1), (0.12, 0)]), [1.0], [0.2], [0.5])
+    check_controller(lambda: Switcher([PIDController(SLOW), BackCalculationPID(FAST)],
+                                      schedule=[(0.1, 1)]), [1.0], [0.2], [0.5])

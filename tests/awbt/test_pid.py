@@ -315,3 +315,28 @@ def test_unconstrained_twins_drop_the_limits() -> None:
         plain = simulate_unconstrained(INTEGRATING, PIDController(SETTINGS),
                                        Scenario(10.0, reference=1.0))
         np.testing.assert_allclose(twin.u_cmd, plain.u_cmd, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("index", range(8))
+def test_pid_variants_pass_the_conformance_battery(index: int) -> None:
+    from tests.conformance.battery import check_controller
+
+    actuator = Actuator(-0.5, 0.5)
+
+    def make():
+        return [PIDController(SETTINGS), *_variants(SETTINGS, actuator)][index]
+
+    check_controller(make, [1.0], [0.2], [0.5])
+
+
+def test_back_calculation_batch_fast_path_equals_simulator() -> None:
+    from constrained_control.sim.batch import simulate_batch
+
+    actuator = Actuator(-0.2, 0.2)
+    scenarios = [Scenario(20.0, reference=1.0),
+                 Scenario(20.0, reference=-0.5, initial_input=[0.1], initial_state=[0.2, 0.1])]
+    ctrl = BackCalculationPID(SETTINGS)
+    batch = simulate_batch(INTEGRATING, [ctrl, ctrl], actuator, scenarios)
+    for run, scenario in zip(batch, scenarios, strict=True):
+        single = simulate(INTEGRATING, ctrl, actuator, scenario)
+        np.testing.assert_allclose(run.u_cmd, single.u_cmd, rtol=0, atol=1e-9)

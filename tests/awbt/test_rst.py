@@ -171,3 +171,14 @@ def test_errors() -> None:
         pole_placement_rst([1.0, 1.0], [1.0, 2.0, 1.0], [1.0, 2.0, 1.0], [1.0, 3.0, 3.0, 1.0])
     with pytest.raises(InvalidArgumentError, match="conjugation"):
         double_tank_pole_placement(ALPHA, BETA, [-1.0, -2.0], [-1 + 1j, -1 + 2j])
+
+
+def test_rst_controller_passes_the_conformance_battery() -> None:
+    from tests.conformance.battery import check_controller
+
+    design = double_tank_pole_placement(ALPHA, BETA, OBSERVER_POLES, CONTROL_POLES)
+    check_controller(lambda: RSTController(*design, observer=np.poly(OBSERVER_POLES),
+                                           sample_time=0.5), [1.0], [0.2], [1.0])
+    check_controller(lambda: RSTController([1.0, -1.0], [0.5, -0.3], [0.2, 0.0],
+                                           observer=[1.0, -0.5], timebase=Discrete(1.0)),
+                     [1.0], [0.2], [0.0])
