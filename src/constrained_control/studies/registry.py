@@ -59,6 +59,7 @@ _ENTRIES = [
     StudyInfo("rescaling", "Dynamic rescaling with an adaptive Lyapunov level (Fig 2.12)", "2.4.1", "constrained_control.studies.rescaling"),  # noqa: E501
     StudyInfo("double_tank_mpc", "Double tank, constrained predictive control vs AWBT (Figs 2.27-2.28)", "2.6.3", "constrained_control.studies.double_tank_mpc"),  # noqa: E501
     StudyInfo("strategy_comparison", "Comparison of AWBT, MPC, rescaling and gain scheduling (Table 2.5, generated)", "2.5", "constrained_control.studies.strategy_comparison"),  # noqa: E501
+    StudyInfo("odometry_calibration", "Odometry auto-calibration, two-step EKF on a realistic robot (Figs 4.2-4.6, Table 4.1)", "4.2.5", "constrained_control.studies.odometry_calibration"),  # noqa: E501
 ]
 
 STUDIES: dict[str, StudyInfo] = {entry.name: entry for entry in _ENTRIES}
