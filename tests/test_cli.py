@@ -13,6 +13,7 @@ import sys
 import types
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.figure import Figure
@@ -356,3 +357,18 @@ def test_reproduce_the_real_studies_quick(tmp_path):
             all_hold = all_hold and holds
         assert (out / f"{study['name']}.html").is_file()
     assert code == (0 if all_hold else 1)
+
+
+def test_a_malformed_result_fails_its_study_only(fake_registry, tmp_path, monkeypatch):
+    def array_check(quick: bool = False) -> StudyResult:
+        return StudyResult("fake_off", "Array", "0",
+                           checks=[Check("poles", "Eq. 2.41", 1.0, np.array([1.0, 2.0]))])
+
+    monkeypatch.setattr(sys.modules["fake_studies_fake_off"], "run", array_check)
+    out = tmp_path / "report"
+    assert cli.main(["reproduce", "fake_ok", "fake_off", "--out", str(out)]) == 1
+    ok, off = _results(out)["studies"]
+    assert ok["checks"] == EXPECTED_HELD_JSON
+    assert off["checks"] == []
+    assert off["error"] == ("InvalidResult: check 'poles': ours must be a number or a string, "
+                            "got ndarray")

@@ -418,7 +418,11 @@ def _figure(figure: SavedFigure) -> str:
 
 
 def _table(caption: str, frame: pd.DataFrame) -> str:
-    show_index = not isinstance(frame.index, pd.RangeIndex)
-    body = frame.to_html(index=show_index, border=0, escape=True, na_rep="–",
-                         float_format=lambda value: f"{value:.6g}")
+    try:
+        frame = pd.DataFrame(frame)
+        show_index = not isinstance(frame.index, pd.RangeIndex)
+        body = frame.to_html(index=show_index, border=0, escape=True, na_rep="–",
+                             float_format=lambda value: f"{value:.6g}")
+    except Exception as error:  # a malformed table is shown as such, the report goes on
+        body = f'<p class="broken">could not be shown ({_e(type(error).__name__)}: {_e(error)})</p>'
     return f'<div class="frame"><p class="caption"><b>{_e(caption)}</b></p>{body}</div>'

@@ -25,6 +25,7 @@ True
 
 from __future__ import annotations
 
+import json
 import math
 import time
 import traceback as traceback_module
@@ -142,7 +143,38 @@ def run_outcome(name: str, quick: bool = False) -> StudyOutcome:
             traceback=traceback_module.format_exc(),
             seconds=time.perf_counter() - start,
         )
+    problem = result_problem(result)
+    if problem is not None:  # a malformed result would break the report: fail the study
+        return StudyOutcome(name, title, section, error=f"InvalidResult: {problem}",
+                            seconds=time.perf_counter() - start)
     return StudyOutcome.from_result(result)
+
+
+def result_problem(result: Any) -> str | None:
+    """Why ``result`` cannot be reported (``None`` when it can).
+
+    Every check must have a verdict and a JSON form: ``thesis`` and ``ours`` numbers or
+    strings, not arrays.
+
+    Examples
+    --------
+    >>> bad = StudyResult("demo", "Demo", "1", checks=[Check("gain", "Eq. 1", 1.0, np.ones(2))])
+    >>> result_problem(bad)
+    "check 'gain': ours must be a number or a string, got ndarray"
+    """
+    if not isinstance(result, StudyResult):
+        return f"run() returned {type(result).__name__}, expected a StudyResult"
+    for check in result.checks:
+        for label, value in (("thesis", check.thesis), ("ours", check.ours)):
+            if not isinstance(value, str | int | float | np.integer | np.floating):
+                return (f"check {check.quantity!r}: {label} must be a number or a string, "
+                        f"got {type(value).__name__}")
+        try:
+            _ = check.holds
+            json.dumps(json_ready(check.as_dict()), allow_nan=False)
+        except (TypeError, ValueError) as error:
+            return f"check {check.quantity!r}: {type(error).__name__}: {error}"
+    return None
 
 
 def results_document(outcomes: Iterable[StudyOutcome]) -> dict[str, Any]:
