@@ -38,3 +38,9 @@ def test_figure_runs(quick):
     assert saturated.y[-1, 0] > 5.0
     assert free.u_cmd[0, 0] == pytest.approx(study.GAIN)  # u(0) = K r = 4
     assert "fig_1_1" in quick.figures
+
+
+@pytest.mark.slow
+def test_full_mode_holds():
+    result = study.run(quick=False)
+    assert [c.quantity for c in result.checks if not c.holds] == []

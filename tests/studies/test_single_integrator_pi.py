@@ -56,3 +56,9 @@ def test_design_table(quick):
     assert bad["max u_cmd (step up)"] > study.U_MAX and bad["max |y - y_u|"] > 0.1
     assert np.isfinite(table["k"]).all()
     assert {"input_responses", "design_rule"} <= set(quick.figures)
+
+
+@pytest.mark.slow
+def test_full_mode_holds():
+    result = study.run(quick=False)
+    assert [c.quantity for c in result.checks if not c.holds] == []
