@@ -111,7 +111,7 @@ def _root(
 ) -> None:
     """Control of systems with constraints (M. Bak, DTU 2000): reproduce the thesis.
 
-    Exit codes: 0 all ran and all checks hold; 1 a study failed or a check fails; 2 bad input.
+    Exit codes: 0 success; 1 a study or benchmark failed, or a check fails; 2 bad input.
     """
 
 
@@ -142,7 +142,7 @@ def _select(requested: Sequence[str]) -> list[str]:
     if not requested:
         if not ready:
             raise UsageError(f"nothing to run: no registered study is written yet "
-                                   f"(registered: {', '.join(registry.STUDIES) or 'none'})")
+                             f"(registered: {', '.join(registry.STUDIES) or 'none'})")
         return ready
     for name in requested:
         if name not in registry.STUDIES:
