@@ -298,6 +298,11 @@ def test_settings_validation() -> None:
         PID(gain=1.0, integral_time=-1.0, sample_time=1.0)
     with pytest.raises(InvalidArgumentError, match="sample_time"):
         PID(gain=1.0, sample_time=0.0)
+    with pytest.raises(InvalidArgumentError, match="tracking_time"):
+        BackCalculationPID(PID(gain=1.0, integral_time=1.0, sample_time=0.1), tracking_time=0.05)
+    with pytest.raises(InvalidArgumentError, match="tracking_time"):
+        # the default tau_t = Ti is shorter than T here
+        BackCalculationPID(PID(gain=1.0, integral_time=0.05, sample_time=0.1))
     with pytest.raises(ArgumentTypeError, match="actuator"):
         StopIntegrationPID(PID(gain=1.0, sample_time=1.0), (-1, 1))  # type: ignore[arg-type]
     with pytest.raises(InvalidArgumentError, match="single-input"):

@@ -302,8 +302,10 @@ class BackCalculationPID(PIDController):
     settings : PID
         Gains and sample time.
     tracking_time : float, optional
-        ``tau_t``, seconds. Default ``Ti`` (2.10); must satisfy ``T/tau_t <= 1`` for a
-        monotone (non-oscillating) reset. ``inf`` switches the tracking off.
+        ``tau_t``, seconds. Default ``Ti`` (2.10). It must be at least the sample time: the
+        discrete reset ``I - T/tau_t (u - u_hat)`` overshoots for ``T/tau_t > 1`` (and
+        diverges for ``T/tau_t > 2``); ``tau_t = T`` resets in one sample (the incremental
+        algorithm). ``inf`` switches the tracking off.
 
     Examples
     --------
@@ -317,6 +319,10 @@ class BackCalculationPID(PIDController):
         settings = _check_settings(settings)
         tau = settings.integral_time if tracking_time is None else tracking_time
         self.tracking_time = _positive_or_inf(tau, "tracking_time")
+        if self.tracking_time < settings.sample_time * (1 - 1e-12):
+            raise InvalidArgumentError(
+                "tracking_time", f"tau_t >= the sample time {settings.sample_time}", tau
+            )
         super().__init__(settings)
 
 
