@@ -182,3 +182,21 @@ def test_rst_controller_passes_the_conformance_battery() -> None:
     check_controller(lambda: RSTController([1.0, -1.0], [0.5, -0.3], [0.2, 0.0],
                                            observer=[1.0, -0.5], timebase=Discrete(1.0)),
                      [1.0], [0.2], [0.0])
+
+
+def test_discrete_pole_placement_with_integrator() -> None:
+    # ZOH-sampled 1/(s(s+1)) at 0.2 s; the integral factor is (q - 1), the DC point q = 1.
+    sampled = control.sample_system(control.tf([1.0], [1.0, 1.0, 0.0]), 0.2)
+    B = np.asarray(sampled.num[0][0], dtype=float)
+    A = np.asarray(sampled.den[0][0], dtype=float)
+    Ao, Ac = np.poly([0.3, 0.3]), np.poly([0.6 + 0.2j, 0.6 - 0.2j, 0.5])
+    design = pole_placement_rst(B, A, Ao, Ac, timebase=Discrete(0.2))
+    assert np.polyval(design.R, 1.0) == pytest.approx(0.0, abs=1e-12)   # integral action
+    lhs = np.polyadd(np.polymul(A / A[0], design.R), np.polymul(B / A[0], design.S))
+    np.testing.assert_allclose(lhs, np.polymul(Ao, Ac), atol=1e-12)
+    ctrl = rst_to_state_space(*design, timebase=Discrete(0.2))
+    Acl, Bcl, Ccl = ctrl.closed_loop(sampled)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(Acl)),
+                               np.sort_complex(np.roots(np.polymul(Ao, Ac))), atol=1e-6)
+    dc = Ccl @ np.linalg.solve(np.eye(Acl.shape[0]) - Acl, Bcl)
+    assert float(dc[0, 0]) == pytest.approx(1.0, abs=1e-9)
