@@ -130,15 +130,21 @@ def rescaling_factor(x: Any, level: float, lyapunov_matrix: Any) -> float:
     P = as_matrix(lyapunov_matrix, "lyapunov_matrix")
     state = as_vector(x, "x", P.shape[0])
     g = as_positive(level, "level")
+    return _solve_factor(state, g, P, scaling_exponents(state.size),
+                         float(np.linalg.eigvalsh(P).max()))
+
+
+def _solve_factor(state: FloatArray, g: float, P: FloatArray, exponents: FloatArray,
+                  largest_eigenvalue: float) -> float:
+    """:func:`rescaling_factor` without validation (the controller's per-sample path)."""
     if float(state @ P @ state) <= g:
         return 1.0
-    exponents = scaling_exponents(state.size)
 
     def excess(log_rho: float) -> float:
         z = state * np.exp(-exponents * log_rho)
         return float(np.log(z @ P @ z) - np.log(g))
 
-    top = np.sqrt(max(np.linalg.eigvalsh(P).max() * float(state @ state) / g, 1.0))
+    top = np.sqrt(max(largest_eigenvalue * float(state @ state) / g, 1.0))
     top_log = float(np.log(top)) + 1e-12
     if excess(top_log) > 0:  # numerical guard: widen until bracketed
         while excess(top_log) > 0:
@@ -283,6 +289,10 @@ class RescalingController(Controller):
         self.scaling = scaling
         self._check_lyapunov(P)
         self.lyapunov = P
+        self._exponents = scaling_exponents(n)
+        self._largest = float(np.linalg.eigvalsh(P).max())
+        # one-entry cache of the last command: update() recomputes what output() just did
+        self._memo: tuple[Any, tuple[float, float]] | None = None
         self.actuator = actuator
         self.initial_level = as_positive(initial_level, "initial_level")
         self.adaptation_rate = as_positive(adaptation_rate, "adaptation_rate", allow_zero=True)
@@ -375,13 +385,18 @@ class RescalingController(Controller):
         if not isinstance(state, RescalingState):
             raise ArgumentTypeError("state", "a RescalingState", state)
         reference, error = self._error(r, y)
-        rho = rescaling_factor(error, state.level, self.lyapunov)
+        key = (state.level, reference, error.tobytes())
+        if self._memo is not None and self._memo[0] == key:  # update() after output()
+            return self._memo[1]
+        rho = _solve_factor(error, state.level, self.lyapunov, self._exponents, self._largest)
         # (2.143) u = -L(rho) e (+ a_1 r keeps the set point an equilibrium); L(rho) of (2.169)
         if self.scaling == "feedback":
             gain = scaled_gain(self.gain, rho)  # L K(rho)^-1 (2.140), plant dynamics kept
         else:
             gain = scaled_gain(self.gain, rho, self.coefficients)
-        return float(self.coefficients[0] * reference - gain @ error), rho
+        result = (float(self.coefficients[0] * reference - gain @ error), rho)
+        self._memo = (key, result)
+        return result
 
     def output(self, state: Any, r: Any, y: Any) -> FloatArray:
         return np.array([self._command(state, r, y)[0]])
