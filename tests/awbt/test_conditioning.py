@@ -77,13 +77,13 @@ def test_inactive_limits_equal_the_unconditioned_controller(make) -> None:
                    wide, SCENARIO)
     np.testing.assert_allclose(run.y, reference.y, atol=1e-9)
     np.testing.assert_allclose(run.u_cmd, reference.u_cmd, atol=1e-9)
-    # the default hold (as StateSpaceController) agrees to first order in the sample time
+    # the "applied" hold agrees to first order in the sample time
     errors = []
     for dt in (0.04, 0.02):
         base = simulate_unconstrained(PLANT, StateSpaceController(design.two_dof(), None, dt),
                                       SCENARIO)
-        conditioned = simulate(PLANT, GeneralizedConditioningController(design, dt), wide,
-                               SCENARIO)
+        conditioned = simulate(PLANT, GeneralizedConditioningController(design, dt, hold="applied"),
+                               wide, SCENARIO)
         errors.append(np.max(np.abs(conditioned.y - base.y)))
     assert 1.8 < errors[0] / errors[1] < 2.2
 

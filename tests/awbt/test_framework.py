@@ -179,8 +179,9 @@ def test_conditioning_equals_kothare_form(gamma: float) -> None:
     np.testing.assert_allclose(run.u_applied, UA, atol=1e-9)
     # hold "applied" is the observer-based controller with M = Gr (Jr + gamma)^-1
     M = lambdas[0]
-    a = simulate(plant, KothareController(pid, *lambdas, sample_time=DT), VALVE, experiment())
-    b = simulate(plant, StateSpaceController(pid, M, DT), VALVE, experiment())
+    a = simulate(plant, KothareController(pid, *lambdas, sample_time=DT, hold="applied"), VALVE,
+                 experiment())
+    b = simulate(plant, StateSpaceController(pid, M, DT, hold="applied"), VALVE, experiment())
     np.testing.assert_allclose(a.y, b.y, atol=1e-9)
     # the two holds agree to first order in the sample time
     assert np.max(np.abs(a.y - run.y)) < 5e-3
@@ -280,7 +281,9 @@ def test_applied_hold_converges_to_the_unconstrained_controller() -> None:
     for dt in (0.2, 0.1):
         base = simulate_unconstrained(plant, StateSpaceController(pid, None, dt), experiment())
         run = simulate_unconstrained(
-            plant, KothareController(pid, *observer_lambdas(pid, M), sample_time=dt), experiment()
+            plant,
+            KothareController(pid, *observer_lambdas(pid, M), sample_time=dt, hold="applied"),
+            experiment(),
         )
         errors.append(np.max(np.abs(run.y - base.y)))
     assert 1.8 < errors[0] / errors[1] < 2.2

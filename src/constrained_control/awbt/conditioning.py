@@ -22,10 +22,9 @@ the realizable filtered reference ``r_r = r + Jf^-1 (u_hat - u)``
 This is observer-based anti-windup (2.23) of the stacked controller with states ``(xc, xf)``
 and ``M = [0; Gf Jf^-1]``, i.e. Hanus conditioning of the stacked controller (its
 ``Gr = [0; Gf]``, ``Jr = Jf``). :class:`GeneralizedConditioningController` runs it under the
-controller contract, discretized like
-:class:`~constrained_control.awbt.statespace.StateSpaceController` (hold ``"applied"``) or
-with the mismatch held (hold ``"mismatch"``, see
-:mod:`constrained_control.awbt.framework`), which equals driving the plain filter with the
+controller contract, discretized with the mismatch held (hold ``"mismatch"``, the default, as
+:class:`~constrained_control.awbt.statespace.StateSpaceController`; see
+:mod:`constrained_control.awbt.framework`) or with ``u_hat`` held (``"applied"``); the first equals driving the plain filter with the
 held realizable reference: with inactive limits the controller is then exactly the
 unconditioned one.
 
@@ -240,11 +239,12 @@ class GeneralizedConditioningController(LinearLawController):
         Sample time of the run (the design's own for a discrete design).
     method : {"zoh", "tustin"}
         Discretization of a continuous design.
-    hold : {"applied", "mismatch"}
-        ``"applied"``: zero-order hold of (2.58)-(2.60) with ``u_hat`` held, as
-        :class:`~constrained_control.awbt.statespace.StateSpaceController`. ``"mismatch"``:
-        the filter driven by the held realizable reference (2.57); with inactive limits this is
-        exactly the unconditioned controller.
+    hold : {"mismatch", "applied"}
+        ``"mismatch"`` (default, as
+        :class:`~constrained_control.awbt.statespace.StateSpaceController`): the filter driven
+        by the held realizable reference (2.57); with inactive limits this is exactly the
+        unconditioned controller. ``"applied"``: zero-order hold of (2.58)-(2.60) with
+        ``u_hat`` held.
 
     Raises
     ------
@@ -266,7 +266,7 @@ class GeneralizedConditioningController(LinearLawController):
         controller: ReferenceFilterController,
         sample_time: float | None = None,
         method: str = "zoh",
-        hold: str = "applied",
+        hold: str = "mismatch",
     ) -> None:
         if not isinstance(controller, ReferenceFilterController):
             raise ArgumentTypeError("controller", "a ReferenceFilterController", controller)

@@ -35,11 +35,12 @@ direct implementation.
 holds (both exact zero-order holds of the continuous law; they agree as the sample time
 shrinks):
 
-* ``hold="applied"`` (default, as
-  :class:`~constrained_control.awbt.statespace.StateSpaceController`): the saturated-mode
+* ``hold="applied"``: the saturated-mode
   form (2.23) with ``(r, y, u_hat)`` held; the saturated dynamics are the exact exponential
   of ``F - K1 H``, stable whenever ``F - K1 H`` is.
-* ``hold="mismatch"``: the form (2.22) with ``(r, y, u_hat - u)`` held. With inactive limits
+* ``hold="mismatch"`` (default, as
+  :class:`~constrained_control.awbt.statespace.StateSpaceController`): the form (2.22) with
+  ``(r, y, u_hat - u)`` held. With inactive limits
   the law is *exactly* the unconditioned controller, and Hanus/cautious conditioning equal
   their realizable-reference form (Fig 2.6) exactly; the saturated dynamics are
   ``Phi - Gamma_K1 H`` (needs ``sample_time`` small against ``F - K1 H``).
@@ -295,11 +296,13 @@ def anti_windup_law(
     gain: Any,
     sample_time: float | None = None,
     method: str = "zoh",
-    hold: str = "applied",
+    hold: str = "mismatch",
 ) -> LinearLaw:
     """Discrete law of ``xc' = F xc + Gr r - Gy y + gain (u_hat - u_c)``, ``u_c`` the output.
 
-    ``u_c = H xc + Jr r - Jy y`` is the unmodified controller output.
+    ``u_c = H xc + Jr r - Jy y`` is the unmodified controller output. This is
+    :meth:`TwoDofController.law <constrained_control.awbt.statespace.TwoDofController.law>`
+    with ``gain`` as ``M``; see there for the two holds.
 
     Parameters
     ----------
@@ -312,10 +315,8 @@ def anti_windup_law(
         Required for a continuous design.
     method : {"zoh", "tustin"}
         Discretization.
-    hold : {"applied", "mismatch"}
-        What is held over a sample (module docstring): ``"applied"`` is
-        :meth:`TwoDofController.law` (the form (2.23)); ``"mismatch"`` discretizes (2.22) with
-        ``u_hat - u_c`` held, so that with ``u_hat = u_c`` the law is exactly the controller's.
+    hold : {"mismatch", "applied"}
+        What is held over a sample (module docstring).
 
     Examples
     --------
@@ -328,30 +329,7 @@ def anti_windup_law(
     ctrl = _check_controller(controller)
     if hold not in HOLDS:
         raise InvalidArgumentError("hold", "'applied' or 'mismatch'", hold)
-    K = ctrl.check_gain(gain)
-    if hold == "applied" or isinstance(ctrl.timebase, Discrete) or ctrl.n_states == 0:
-        # Discrete design: both holds are the same algebra (2.23).
-        return ctrl.law(K, sample_time, method)
-    if sample_time is None:
-        raise InvalidArgumentError(
-            "sample_time", "a sample time to discretize the continuous design at"
-        )
-    nc, nr, ny = ctrl.n_states, ctrl.reference_size, ctrl.measurement_size
-    # (2.22): inputs (r, y, u_hat - u_c) held over the sample
-    system = StateSpace(ctrl.F, np.hstack([ctrl.Gr, -ctrl.Gy, K]), np.eye(nc), None)
-    discrete = discretize(system, as_positive(sample_time, "sample_time"), method)
-    Phi, Gamma = discrete.A, discrete.B
-    Gr_d, Gy_d, Gm_d = Gamma[:, :nr], Gamma[:, nr:nr + ny], Gamma[:, nr + ny:]
-    # u_hat - u_c = u_hat - H xc - Jr r + Jy y
-    return LinearLaw(
-        Phi - Gm_d @ ctrl.H,
-        Gr_d - Gm_d @ ctrl.Jr,
-        Gy_d + Gm_d @ ctrl.Jy,
-        Gm_d,
-        ctrl.H,
-        ctrl.Jr,
-        -ctrl.Jy,
-    )
+    return ctrl.law(ctrl.check_gain(gain), sample_time, method, hold)
 
 
 class KothareController(LinearLawController):
@@ -408,7 +386,7 @@ class KothareController(LinearLawController):
         Lambda2: Any = None,
         sample_time: float | None = None,
         method: str = "zoh",
-        hold: str = "applied",
+        hold: str = "mismatch",
         actuator: Actuator | None = None,
     ) -> None:
         ctrl = _check_controller(controller)

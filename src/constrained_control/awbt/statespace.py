@@ -145,7 +145,11 @@ class TwoDofController:
         return Acl, Bcl, Ccl
 
     def law(
-        self, M: Any = None, sample_time: float | None = None, method: str = "zoh"
+        self,
+        M: Any = None,
+        sample_time: float | None = None,
+        method: str = "zoh",
+        hold: str = "mismatch",
     ) -> LinearLaw:
         """The discrete :class:`LinearLaw` of the controller with anti-windup gain ``M``.
 
@@ -157,39 +161,58 @@ class TwoDofController:
             Required for a continuous design: the sample time to discretize at.
         method : {"zoh", "tustin"}
             Discretization of a continuous design.
+        hold : {"mismatch", "applied"}
+            What is held over a sample when a continuous design is discretized.
+            ``"mismatch"`` (default): (2.22) with ``(r, y, u_hat - u)`` held, so that with
+            inactive limits (``u_hat = u``) the law is exactly the controller without
+            anti-windup, whatever ``M``. ``"applied"``: (2.23) with ``(r, y, u_hat)`` held;
+            then ``u`` moves within the sample while ``u_hat`` does not, and ``M`` acts
+            slightly (O(sample_time)) even when nothing saturates. Both converge to the
+            continuous law; for a discrete design they are the same algebra.
+
+        Examples
+        --------
+        >>> pi = TwoDofController([[0.0]], [[1.0]], [[1.0]], [[0.5]], [[2.0]], [[2.0]])
+        >>> law = pi.law([[0.25]], 0.1)
+        >>> round(float(law.Phi[0, 0]), 6), round(float(law.Gamma_u[0, 0]), 6)
+        (0.9875, 0.025)
         """
+        if hold not in ("mismatch", "applied"):
+            raise InvalidArgumentError("hold", "'mismatch' or 'applied'", hold)
         gain = self.check_gain(M)
-        F_M = self.F - gain @ self.H  # (2.23)
-        inputs = np.hstack([self.Gr - gain @ self.Jr, -(self.Gy - gain @ self.Jy), gain])
         nr, ny = self.reference_size, self.measurement_size
-        if isinstance(self.timebase, Discrete):
+        discrete_design = isinstance(self.timebase, Discrete)
+        if discrete_design:
             if sample_time is not None and not np.isclose(sample_time, self.timebase.sample_time):
                 raise TimebaseError(
                     "sample_time",
                     f"the design's sample time {self.timebase.sample_time}",
                     sample_time,
                 )
-            Phi, Gamma = F_M, inputs
+            hold = "applied"  # the same algebra in discrete time
+        elif sample_time is None:
+            raise InvalidArgumentError(
+                "sample_time", "a sample time to discretize the continuous design at"
+            )
+        if hold == "applied":
+            # (2.23): xc' = (F - M H) xc + (Gr - M Jr) r - (Gy - M Jy) y + M u_hat
+            F = self.F - gain @ self.H
+            inputs = np.hstack([self.Gr - gain @ self.Jr, -(self.Gy - gain @ self.Jy), gain])
         else:
-            if sample_time is None:
-                raise InvalidArgumentError(
-                    "sample_time", "a sample time to discretize the continuous design at"
-                )
-            if self.n_states:
-                system = StateSpace(F_M, inputs, np.eye(self.n_states), None, Continuous())
-                discrete = discretize(system, sample_time, method)
-                Phi, Gamma = discrete.A, discrete.B
-            else:
-                Phi, Gamma = F_M, inputs
-        return LinearLaw(
-            Phi,
-            Gamma[:, :nr],
-            Gamma[:, nr : nr + ny],
-            Gamma[:, nr + ny :],
-            self.H,
-            self.Jr,
-            -self.Jy,
-        )
+            # (2.22): xc' = F xc + Gr r - Gy y + M (u_hat - u)
+            F = self.F
+            inputs = np.hstack([self.Gr, -self.Gy, gain])
+        if discrete_design or self.n_states == 0:
+            Phi, Gamma = F, inputs
+        else:
+            system = StateSpace(F, inputs, np.eye(self.n_states), None, Continuous())
+            discrete = discretize(system, as_positive(sample_time, "sample_time"), method)
+            Phi, Gamma = discrete.A, discrete.B
+        G_r, G_y, G_u = Gamma[:, :nr], Gamma[:, nr : nr + ny], Gamma[:, nr + ny :]
+        if hold == "mismatch":
+            # u_hat - u = u_hat - H xc - Jr r + Jy y, folded into the law
+            Phi, G_r, G_y = Phi - G_u @ self.H, G_r - G_u @ self.Jr, G_y + G_u @ self.Jy
+        return LinearLaw(Phi, G_r, G_y, G_u, self.H, self.Jr, -self.Jy)
 
 
 class StateSpaceController(LinearLawController):
@@ -206,6 +229,9 @@ class StateSpaceController(LinearLawController):
         Sample time of the run, seconds (the design's own for a discrete design).
     method : {"zoh", "tustin"}
         How a continuous design is discretized.
+    hold : {"mismatch", "applied"}
+        What is held over a sample (see :meth:`TwoDofController.law`); the default makes the
+        controller exactly the one without anti-windup while the limits are inactive.
 
     Examples
     --------
@@ -222,6 +248,7 @@ class StateSpaceController(LinearLawController):
         anti_windup: Any = None,
         sample_time: float | None = None,
         method: str = "zoh",
+        hold: str = "mismatch",
     ) -> None:
         if not isinstance(controller, TwoDofController):
             from constrained_control.core.errors import ArgumentTypeError
@@ -234,9 +261,9 @@ class StateSpaceController(LinearLawController):
         self.design = controller
         self.M = controller.check_gain(anti_windup)
         self.method = method
-        super().__init__(
-            controller.law(self.M, as_positive(sample_time, "sample_time"), method), sample_time
-        )
+        self.hold = hold
+        law = controller.law(self.M, as_positive(sample_time, "sample_time"), method, hold)
+        super().__init__(law, sample_time)
 
     def info(self, state: Any) -> dict[str, Any]:
         return {"controller_state": np.array(state, copy=True)}

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.core.errors import DimensionError, InvalidArgumentError
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
 
 
@@ -45,18 +45,16 @@ def nonempty_interval(
     --------
     >>> lo, hi = nonempty_interval(np.array([1.5]), np.array([1.0]), np.array([2.0]),
     ...                            np.array([0.0]), np.array([1.0]))
-    >>> lo, hi
-    (array([1.]), array([1.]))
+    >>> lo, hi  # from u_prev = 2 with the rate 0.5 per sample the input can only reach 1.5
+    (array([1.5]), array([1.5]))
     """
     empty = lower > upper
     if not np.any(empty):
         return lower, upper
-    lower = np.where(empty & (u_prev > u_max), upper, lower)
-    upper = np.where(empty & (u_prev < u_min), lower, upper)
-    fix = lower > upper
-    lower = np.where(fix, np.minimum(lower, upper), lower)
-    upper = np.where(fix, lower, upper)
-    return lower, upper
+    # above the limits: the largest decrease (lower); below them: the largest increase (upper)
+    new_lower = np.where(empty & (u_prev < u_min), upper, lower)
+    new_upper = np.where(empty & (u_prev > u_max), lower, upper)
+    return new_lower, new_upper
 
 
 def _limit_vector(value: Any, name: str, size: int, default: float) -> FloatArray:
@@ -97,12 +95,17 @@ class Actuator:
     _rate_limited: bool = field(default=False, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        sizes = [
-            np.size(v)
-            for v in (self.lower, self.upper, self.rate_lower, self.rate_upper)
+        sizes = {
+            name: int(np.size(v))
+            for name, v in (("lower", self.lower), ("upper", self.upper),
+                            ("rate_lower", self.rate_lower), ("rate_upper", self.rate_upper))
             if v is not None and np.ndim(v) > 0
-        ]
-        size = self.size if self.size is not None else (max(sizes) if sizes else 1)
+        }
+        if len(set(sizes.values())) > 1:
+            (first, length), *rest = sizes.items()
+            other = next(name for name, n in rest if n != length)
+            raise DimensionError(other, f"({length},) like {first}", (sizes[other],))
+        size = self.size if self.size is not None else (max(sizes.values()) if sizes else 1)
         if size < 1:
             raise InvalidArgumentError("size", "a positive number of inputs", size)
         lower = as_vector(self.lower, "lower", size, finite=False)

@@ -134,10 +134,10 @@ def run(quick: bool = False) -> StudyResult:
     ----------
     quick : bool
         Accepted for the registry; the study is cheap (five runs), so both modes run the loop
-        at 0.01 s. The Load column (min(I) = 0.0048) converges only as O(dt): at 0.02 s the Mk
-        entry is 1.28 against 1.29 at 0.01 s and 1.30 at 0.005 s (thesis 1.31).
+        at 0.005 s. The smallest index, min(I) of the Load column (thesis 0.0048), converges
+        as O(dt): 0.004746 at 0.01 s, 0.004760 at 0.005 s, 0.004770 at 0.0025 s.
     """
-    sample_time = 0.01
+    sample_time = 0.005
     rst = polynomials()
     ours: dict[str, float | str] = {
         "r1 (2.194)": float(rst.R[1] / rst.R[0]),
