@@ -181,3 +181,21 @@ def test_validation():
         GainSchedulingController(L4, Actuator([-1, -1], [1, 1]))
     with pytest.raises(InvalidArgumentError, match="factor"):
         scaled_gain(L4, 0.0)
+
+
+def test_rate_limit_saturation_also_schedules():
+    # |u| is never above the magnitude limit, but the rate limit binds: lambda grows by
+    # h gamma |u_hat - u| exactly as for magnitude saturation
+    rated = Actuator(-100.0, 100.0, rate_upper=2.0)
+    scenario = Scenario(60.0, initial_state=[3.0, 0, 0, 0])
+    ctrl = GainSchedulingController(L4, rated, scheduling_gain=1.0, sample_time=0.01)
+    traj = simulate(chain_plant(4), ctrl, rated, scenario)
+    lam = traj.info["lambda"]
+    gap = np.abs(traj.u_applied[:, 0] - traj.u_cmd[:, 0])
+    first = int(np.argmax(gap > 0.1))
+    assert lam[first] == pytest.approx(lam[first - 1] + 0.01 * gap[first])
+    assert lam.max() > 1.0 and np.all(lam >= 1.0)
+    # the scheduled loop converges where the rate-limited linear loop diverges
+    assert np.linalg.norm(traj.x[-1]) < 1e-3
+    linear = GainSchedulingController(L4, rated, scheduling_gain=0.0, sample_time=0.01)
+    assert np.linalg.norm(simulate(chain_plant(4), linear, rated, scenario).x[-1]) > 1e3

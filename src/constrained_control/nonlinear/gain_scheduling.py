@@ -272,7 +272,8 @@ def scaling_rate(
     command : float
         Controller output ``u``.
     applied : float
-        Applied input ``u_hat`` (``sat(u)``, or whatever the actuator really applied).
+        Applied input ``u_hat`` (``sat(u)``, or whatever the actuator really applied). The first
+        case also applies when ``|u_hat - u| > delta`` for another reason (a rate limit).
     factor : float
         Current lambda.
     lower, upper : float
@@ -298,8 +299,11 @@ def scaling_rate(
     >>> scaling_rate(0.0, 0.0, 1.5, -1.0, 1.0, 1.0, 10.0, 0.1)  # recovery: -(lambda - 1)/N
     -0.05
     """
-    if command > upper + deadband or command < lower - deadband:
-        return scheduling_gain * abs(applied - command)
+    mismatch = abs(applied - command)
+    if command > upper + deadband or command < lower - deadband or mismatch > deadband:
+        # the last test extends (2.165) to rate limits and overrides; with magnitude
+        # saturation only (applied = sat(command)) it is the same as the first two
+        return scheduling_gain * mismatch
     if abs(upper - command) <= deadband or abs(lower - command) <= deadband:
         return 0.0
     return -(factor - 1.0) / recovery_time
