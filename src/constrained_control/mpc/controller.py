@@ -48,6 +48,7 @@ array([0.2])
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -59,6 +60,8 @@ from constrained_control.core.errors import ArgumentTypeError, DimensionError
 from constrained_control.core.validation import FloatArray, as_matrix
 from constrained_control.mpc.problem import DenseQP, MPCProblem
 from constrained_control.mpc.solvers import QPSolution, QPSolver, WarmStart, make_solver
+
+_NO_ACTIVE = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,6 +103,8 @@ class _Decision:
     solution: QPSolution | None
     qp_name: str
     report: dict[str, Any]
+    references: FloatArray
+    measurement: FloatArray
 
 
 def _kalman_gain(A: FloatArray, C: FloatArray, process: FloatArray, noise: FloatArray) -> Any:
@@ -193,6 +198,13 @@ class PredictiveController(Controller):
             make_solver(solver, problem.softened_qp) if problem.softened_qp is not None else None
         )
         self._memo: tuple[Any, FloatArray, FloatArray, _Decision] | None = None
+        self._y_shape = (self.measurement_size,)
+        self._u_shape = (self.input_size,)
+        self._r_shape = ((self.preview + 1, self.reference_size) if self.preview
+                         else (self.reference_size,))
+        self._limits = None if self.actuator is None else (
+            self.actuator.u_min, self.actuator.u_max, self.actuator.du_min * self.sample_time,
+            self.actuator.du_max * self.sample_time)
         self._options = {"solver": solver, "observer_gain": self.observer_gain}
 
     def unconstrained(self) -> PredictiveController:
@@ -238,14 +250,15 @@ class PredictiveController(Controller):
     def update(self, state: MPCState, r: Any, y: Any, u_applied: Any) -> MPCState:
         """Advance the estimate, the integral state and the warm start with ``u_applied``."""
         decision = self._decide(state, r, y)
-        u = self._input(u_applied)
-        if not np.all(np.isfinite(u)):
+        u = _fast(u_applied, self._u_shape)
+        if u is None:
+            u = self._input(u_applied)
+        if not math.isfinite(float(np.sum(u))):
             u = decision.command
         x_next = self._A @ decision.x_filtered + self._B @ u
-        measured = self._measurement(y)
         z = state.z
-        if state.z.size and np.all(np.isfinite(measured)):
-            refs = self._reference(r)
+        if state.z.size and decision.report["measurement_finite"]:
+            refs, measured = decision.references, decision.measurement
             r_now = refs[0] if refs.ndim == 2 else refs
             z = state.z + r_now - measured  # z(k+1) = z(k) + r(k) - y(k)
         plan, warm = state.plan, state.warm
@@ -257,7 +270,7 @@ class PredictiveController(Controller):
             else:
                 warm = None
         report = dict(decision.report)
-        report["u_applied_differs"] = bool(np.any(np.abs(u - decision.command) > 1e-9))
+        report["u_applied_differs"] = bool(float(np.max(np.abs(u - decision.command))) > 1e-9)
         return MPCState(x_hat=x_next, z=z, u_prev=u, plan=plan, warm=warm,
                         warm_qp=decision.qp_name, report=report)
 
@@ -274,15 +287,23 @@ class PredictiveController(Controller):
 
     # -- internals -------------------------------------------------------------------------------
     def _project(self, u: FloatArray, u_prev: FloatArray) -> FloatArray:
-        if self.actuator is None:
+        if self._limits is None:
             return u
-        lower, upper = self.actuator.rate_bounds(u_prev, self.sample_time)
-        return np.clip(u, lower, upper)
+        u_min, u_max, step_min, step_max = self._limits
+        lower = np.maximum(u_min, u_prev + step_min)
+        upper = np.minimum(u_max, u_prev + step_max)
+        if np.any(lower > upper):  # u(k-1) outside the magnitude limits: the actuator decides
+            lower, upper = self.actuator.rate_bounds(u_prev, self.sample_time)
+        return np.minimum(np.maximum(u, lower), upper)
 
     def _decide(self, state: MPCState, r: Any, y: Any) -> _Decision:
         memo = self._memo
-        y_arr = self._measurement(y)
-        r_arr = self._reference(r)
+        y_arr = _fast(y, self._y_shape)
+        if y_arr is None:
+            y_arr = self._measurement(y)
+        r_arr = _fast(r, self._r_shape)
+        if r_arr is None:
+            r_arr = self._reference(r)
         if (memo is not None and memo[0] is state and np.array_equal(memo[1], r_arr)
                 and np.array_equal(memo[2], y_arr, equal_nan=True)):
             return memo[3]
@@ -291,14 +312,15 @@ class PredictiveController(Controller):
         return decision
 
     def _compute(self, state: MPCState, refs: FloatArray, y: FloatArray) -> _Decision:
-        base = {"solver": self.solver_name, "iterations": 0, "active_set": (), "n_active": 0,
+        base = {"solver": self.solver_name, "iterations": 0, "active_set": _NO_ACTIVE,
+                "n_active": 0,
                 "softened": False, "fallback": False, "measurement_finite": True,
                 "max_slack": 0.0}
-        if not np.all(np.isfinite(y)) or not np.all(np.isfinite(refs)):
+        if not math.isfinite(float(np.sum(y)) + float(np.sum(refs))):
             # Hold the last command; no estimator correction, no integration.
-            base.update(status="held", measurement_finite=bool(np.all(np.isfinite(y))))
+            base.update(status="held", measurement_finite=False)
             held = self._project(state.u_prev, state.u_prev)
-            return _Decision(held, state.x_hat, None, None, "hard", base)
+            return _Decision(held, state.x_hat, None, None, "hard", base, refs, y)
         x_filtered = state.x_hat + self.observer_gain @ (y - self._C @ state.x_hat)
         problem = self.problem
         p = problem.parameters(x_filtered, state.z, state.u_prev, refs)
@@ -319,7 +341,7 @@ class PredictiveController(Controller):
             rows = solution.active_rows.size
             active = np.concatenate([np.flatnonzero(solution.active_rows),
                                      rows + np.flatnonzero(solution.active_bounds)])
-            base["active_set"] = tuple(int(i) for i in active)
+            base["active_set"] = active
             base["n_active"] = int(active.size)
             qp = problem.qp if qp_name == "hard" else problem.softened_qp
             if qp is not None and qp.n_slack:
@@ -334,7 +356,7 @@ class PredictiveController(Controller):
             moves = None
             command = state.u_prev
         command = self._project(np.asarray(command, dtype=float), state.u_prev)
-        return _Decision(command, x_filtered, moves, solution, qp_name, base)
+        return _Decision(command, x_filtered, moves, solution, qp_name, base, refs, y)
 
     @staticmethod
     def _solve(solver: QPSolver, qp: DenseQP, p: FloatArray, warm: WarmStart | None,
@@ -354,9 +376,16 @@ class PredictiveController(Controller):
                               np.zeros(n, np.int8), np.zeros(m, np.int8), solver.name)
 
 
+def _fast(value: Any, shape: tuple[int, ...]) -> FloatArray | None:
+    # the simulator passes float arrays of the right shape: skip the general validation
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == shape:
+        return value
+    return None
+
+
 def _shift_warm(qp: DenseQP, solution: QPSolution, plan: FloatArray) -> WarmStart:
-    # The constraint active at stage s + 1 at the previous sample is guessed active at stage s.
-    rows = np.where(qp.row_shift >= 0, solution.active_rows[np.maximum(qp.row_shift, 0)], 0)
-    bounds = np.where(qp.variable_shift >= 0,
-                      solution.active_bounds[np.maximum(qp.variable_shift, 0)], 0)
-    return WarmStart(x=plan, active_bounds=bounds.astype(np.int8), active_rows=rows.astype(np.int8))
+    # The constraint active at stage s + 1 at the previous sample is guessed active at stage s;
+    # index -1 (no later stage) picks the appended 0 (inactive).
+    rows = np.append(solution.active_rows, 0)[qp.row_shift]
+    bounds = np.append(solution.active_bounds, 0)[qp.variable_shift]
+    return WarmStart(x=plan, active_bounds=bounds, active_rows=rows)

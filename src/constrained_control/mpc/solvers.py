@@ -112,6 +112,8 @@ class QPSolution:
 
 
 def _flags(lam: FloatArray, tol: float = 0.0) -> np.ndarray:
+    if tol == 0.0:
+        return np.sign(lam).astype(np.int8)
     return np.where(lam > tol, 1, np.where(lam < -tol, -1, 0)).astype(np.int8)
 
 
@@ -184,20 +186,19 @@ class DaqpSolver(QPSolver):
         sense = self._sense0.copy()
         if warm is None or not self.warm_start:
             return sense
-        flags = []
-        flags.append(np.zeros(self.n) if warm.active_bounds is None else warm.active_bounds)
-        flags.append(np.zeros(self.m) if warm.active_rows is None else warm.active_rows)
-        active = np.concatenate(flags)
         # DAQP sense bits: 1 = active, 2 = active at the lower bound.
-        sense[active > 0] = 1
-        sense[active < 0] = 3
+        for offset, flags in ((0, warm.active_bounds), (self.n, warm.active_rows)):
+            if flags is not None:
+                part = sense[offset : offset + len(flags)]
+                part[flags > 0] = 1
+                part[flags < 0] = 3
         return sense
 
     def solve(
         self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
     ) -> QPSolution:
-        bu = np.concatenate([self._vhi, np.clip(upper, -_INF, _INF)])
-        bl = np.concatenate([self._vlo, np.clip(lower, -_INF, _INF)])
+        bu = np.concatenate([self._vhi, upper])  # DAQP reads +-inf as no bound
+        bl = np.concatenate([self._vlo, lower])
         try:
             self._model.update(f=np.asarray(f, float), bupper=bu, blower=bl,
                                sense=self._sense(warm))
