@@ -287,7 +287,7 @@ class PredictiveController(Controller):
 
     # -- internals -------------------------------------------------------------------------------
     def _project(self, u: FloatArray, u_prev: FloatArray) -> FloatArray:
-        if self._limits is None:
+        if self._limits is None or self.actuator is None:
             return u
         u_min, u_max, step_min, step_max = self._limits
         lower = np.maximum(u_min, u_prev + step_min)

@@ -129,7 +129,7 @@ class InputOutputModel:
         """
         Phi, _, K, _ = self._realization()
         try:
-            gain: FloatArray = np.linalg.solve(Phi, K)
+            gain: Any = np.linalg.solve(Phi, K)
         except np.linalg.LinAlgError as exc:
             raise DesignError("Phi is singular (A F D has a root at 0): give the gain") from exc
         return gain
