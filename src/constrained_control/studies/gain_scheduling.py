@@ -308,8 +308,8 @@ def run(quick: bool = False) -> StudyResult:
     main_ctrl = scheduled(1.0, 10.0, fine)
     main = simulate(plant, main_ctrl, limits_actuator, start(10.0, duration=60.0))
     twin = simulate_unconstrained(plant, main_ctrl, start(10.0, duration=60.0))
-    unscheduled = simulate(plant, linear_feedback(dt), limits_actuator, start(10.0, duration=60.0),
-                           record_info=False)
+    unscheduled = simulate_batch(plant, [linear_feedback(dt)], limits_actuator,
+                                 start(10.0, duration=60.0))[0]
     ours["Fig 2.16 lambda_max (gamma = 1, N = 10, x1(0) = 10)"] = float(main.info["lambda"].max())
     ours["Fig 2.16 undershoot, scheduled"] = _undershoot(main)
     ours["Fig 2.16 undershoot, unconstrained"] = _undershoot(twin)
@@ -330,7 +330,8 @@ def run(quick: bool = False) -> StudyResult:
     n_runs: dict[str, Trajectory | None] = {}
     settle: dict[float, float] = {}
     for N in RECOVERY_TIMES:
-        traj = simulate(plant, scheduled(1.0, N, dt), limits_actuator, start(10.0, duration=60.0))
+        traj = simulate(plant, scheduled(1.0, N, dt), limits_actuator,
+                        start(10.0, duration=40.0 if quick else 60.0))
         n_runs[f"N = {N:g}"] = traj
         settle[N] = settling_time(traj.y[:, 0], traj.t, final=0.0) if _converged(traj) else math.inf
     stable_n = [N for N in RECOVERY_TIMES if math.isfinite(settle[N])]
