@@ -5,13 +5,15 @@ written yet is skipped with its name, so the list shows what is covered.
 """
 
 import importlib
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from constrained_control.awbt.statespace import StateSpaceController, TwoDofController
 from constrained_control.core.actuator import Actuator
-from constrained_control.core.controller import StaticGain
+from constrained_control.core.controller import Controller, StaticGain
 from constrained_control.lti.linear_law import LinearLaw, LinearLawController
 from tests.conformance.battery import check_controller
 
@@ -54,16 +56,38 @@ def test_core_controllers_conform(name):
     check_controller(make, r, y, u_far)
 
 
-# Controllers of the other packages: (module, factory function in tests/conformance/factories.py)
-FACTORIES = importlib.import_module("tests.conformance.factories")
+def _library_controllers():
+    """Every concrete Controller subclass defined in the package."""
+    import inspect
+    import pkgutil
+
+    import constrained_control
+
+    for module in pkgutil.walk_packages(constrained_control.__path__, "constrained_control."):
+        importlib.import_module(module.name)
+    found, stack = set(), [Controller]
+    while stack:
+        cls = stack.pop()
+        for sub in cls.__subclasses__():
+            stack.append(sub)
+            if (sub.__module__.startswith("constrained_control.") and not inspect.isabstract(sub)
+                    and not sub.__name__.startswith("_")):
+                found.add(sub)
+    return found
 
 
-@pytest.mark.parametrize("name", sorted(FACTORIES.REGISTRY))
-def test_library_controllers_conform(name):
-    make, r, y, u_far, bumpless = FACTORIES.REGISTRY[name]()
-    check_controller(make, r, y, u_far, bumpless=bumpless)
+def test_every_library_controller_runs_the_battery():
+    """Each controller class is put through check_controller somewhere in tests/.
 
-
-def test_actuator_object_unused_by_contract():
-    # the contract never needs the actuator: the simulator owns it
-    assert Actuator(0, 1).size == 1
+    The battery runs next to each controller's own tests (tests/awbt/test_pid.py, ...); this
+    guard fails when a new controller class is added without it.
+    """
+    root = Path(__file__).resolve().parents[1]
+    texts = [p.read_text(encoding="utf-8") for p in root.rglob("test_*.py")]
+    battery_files = [t for t in texts if "check_controller(" in t]
+    missing = sorted(
+        f"{cls.__module__}.{cls.__name__}"
+        for cls in _library_controllers()
+        if not any(re.search(rf"\b{cls.__name__}\b", t) for t in battery_files)
+    )
+    assert missing == []
