@@ -60,6 +60,7 @@ _ENTRIES = [
     StudyInfo("double_tank_mpc", "Double tank, constrained predictive control vs AWBT (Figs 2.27-2.28)", "2.6.3", "constrained_control.studies.double_tank_mpc"),  # noqa: E501
     StudyInfo("strategy_comparison", "Comparison of AWBT, MPC, rescaling and gain scheduling (Table 2.5, generated)", "2.5", "constrained_control.studies.strategy_comparison"),  # noqa: E501
     StudyInfo("odometry_calibration", "Odometry auto-calibration, two-step EKF on a realistic robot (Figs 4.2-4.6, Table 4.1)", "4.2.5", "constrained_control.studies.odometry_calibration"),  # noqa: E501
+    StudyInfo("posture_stabilization", "Posture stabilization with noisy measurements and filtering (Figs 4.20-4.22, Table 4.3)", "4.4", "constrained_control.studies.posture_stabilization"),  # noqa: E501
 ]
 
 STUDIES: dict[str, StudyInfo] = {entry.name: entry for entry in _ENTRIES}
