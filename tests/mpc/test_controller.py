@@ -216,3 +216,14 @@ def test_preview_shape_is_checked():
 def test_discrete_model_sample_time_is_the_controller_sample_time():
     model = StateSpace([[0.9]], [[0.1]], [[1.0]], None, Discrete(0.2))
     assert PredictiveController(MPCProblem(model, 5, move_weight=1.0)).sample_time == 0.2
+
+
+def test_conformance_battery():
+    # the shared contract checks (tests/conformance/battery.py); an optimizing controller
+    # chooses its own first move, so the bumpless-start clause does not apply
+    from tests.conformance.battery import check_controller
+
+    check_controller(lambda: PredictiveController(_problem()), [1.0], [0.2], [0.1],
+                     bumpless=False)
+    check_controller(lambda: PredictiveController(_problem(preview=True)), np.ones((31, 1)),
+                     [0.2], [0.1], bumpless=False)

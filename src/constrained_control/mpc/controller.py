@@ -93,6 +93,8 @@ class MPCState:
     warm: WarmStart | None = None
     warm_qp: str = "hard"
     report: dict[str, Any] = field(default_factory=dict)
+    solution: QPSolution | None = None
+    command: FloatArray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,10 +271,10 @@ class PredictiveController(Controller):
                 warm = _shift_warm(qp, decision.solution, plan)
             else:
                 warm = None
-        report = dict(decision.report)
-        report["u_applied_differs"] = bool(float(np.max(np.abs(u - decision.command))) > 1e-9)
+        # the diagnostics are assembled lazily by info(): nothing extra on the hot path
         return MPCState(x_hat=x_next, z=z, u_prev=u, plan=plan, warm=warm,
-                        warm_qp=decision.qp_name, report=report)
+                        warm_qp=decision.qp_name, report=decision.report,
+                        solution=decision.solution, command=decision.command)
 
     def info(self, state: MPCState) -> dict[str, Any]:
         """Diagnostics of the solve behind the last command.
@@ -281,9 +283,30 @@ class PredictiveController(Controller):
         ``"held"``), ``iterations``, ``active_set`` (indices of the active general rows, then
         ``n_rows + j`` for an active bound on variable ``j``),
         ``n_active``, ``softened`` (output constraints were softened), ``fallback`` (the shifted
-        previous plan was applied), ``measurement_finite``, ``max_slack``, ``solver``.
+        previous plan was applied), ``measurement_finite``, ``max_slack``, ``solver``,
+        ``u_applied_differs`` (the input applied was not the command).
         """
-        return dict(state.report)
+        report = dict(state.report)
+        if "status" not in report or report["status"] == "not_started":
+            return report
+        report["solver"] = self.solver_name
+        report["active_set"] = _NO_ACTIVE
+        report["n_active"] = 0
+        report["max_slack"] = 0.0
+        solution = state.solution
+        if solution is not None and solution.success and not report["fallback"]:
+            rows = solution.active_rows.size
+            active = np.concatenate([np.flatnonzero(solution.active_rows),
+                                     rows + np.flatnonzero(solution.active_bounds)])
+            report["active_set"] = active
+            report["n_active"] = int(active.size)
+            qp = self.problem.qp if state.warm_qp == "hard" else self.problem.softened_qp
+            if qp is not None and qp.n_slack:
+                report["max_slack"] = float(np.max(solution.x[qp.n_moves :]))
+        if state.command is not None:
+            differs = float(np.max(np.abs(state.u_prev - state.command))) > 1e-9
+            report["u_applied_differs"] = differs
+        return report
 
     # -- internals -------------------------------------------------------------------------------
     def _project(self, u: FloatArray, u_prev: FloatArray) -> FloatArray:
@@ -304,18 +327,17 @@ class PredictiveController(Controller):
         r_arr = _fast(r, self._r_shape)
         if r_arr is None:
             r_arr = self._reference(r)
-        if (memo is not None and memo[0] is state and np.array_equal(memo[1], r_arr)
-                and np.array_equal(memo[2], y_arr, equal_nan=True)):
+        if (memo is not None and memo[0] is state
+                and (memo[1] is r_arr or np.array_equal(memo[1], r_arr))
+                and (memo[2] is y_arr or np.array_equal(memo[2], y_arr, equal_nan=True))):
             return memo[3]
         decision = self._compute(state, r_arr, y_arr)
         self._memo = (state, r_arr, y_arr, decision)
         return decision
 
     def _compute(self, state: MPCState, refs: FloatArray, y: FloatArray) -> _Decision:
-        base = {"solver": self.solver_name, "iterations": 0, "active_set": _NO_ACTIVE,
-                "n_active": 0,
-                "softened": False, "fallback": False, "measurement_finite": True,
-                "max_slack": 0.0}
+        base: dict[str, Any] = {"iterations": 0, "softened": False, "fallback": False,
+                "measurement_finite": True}
         if not math.isfinite(float(np.sum(y)) + float(np.sum(refs))):
             # Hold the last command; no estimator correction, no integration.
             base.update(status="held", measurement_finite=False)
@@ -338,14 +360,6 @@ class PredictiveController(Controller):
         base.update(solution.extra)
         if solution.success:
             moves = solution.x
-            rows = solution.active_rows.size
-            active = np.concatenate([np.flatnonzero(solution.active_rows),
-                                     rows + np.flatnonzero(solution.active_bounds)])
-            base["active_set"] = active
-            base["n_active"] = int(active.size)
-            qp = problem.qp if qp_name == "hard" else problem.softened_qp
-            if qp is not None and qp.n_slack:
-                base["max_slack"] = float(np.max(moves[qp.n_moves :]))
             command = problem.first_input(moves, p)
         elif state.plan is not None:
             base["fallback"] = True
