@@ -68,12 +68,11 @@ from constrained_control.core.errors import (
     DesignError,
     InvalidArgumentError,
 )
-from constrained_control.core.plant import LinearPlant
 from constrained_control.core.validation import as_positive
-from constrained_control.sim.batch import simulate_batch
+from constrained_control.sim.experiment import run_pairs
 from constrained_control.sim.metrics import performance_index
 from constrained_control.sim.scenario import Scenario
-from constrained_control.sim.simulator import as_plant, simulate
+from constrained_control.sim.simulator import as_plant
 from constrained_control.sim.trajectory import Trajectory
 
 __all__ = ["Comparison", "GainSearch", "compare", "default_designs", "search_gain"]
@@ -218,26 +217,6 @@ def _designs(controller: TwoDofController, designs: Any) -> dict[str, AwbtDesign
 
 
 # -- running -----------------------------------------------------------------------------------
-def _run(plant: Any, controllers: list[Any], actuators: list[Actuator],
-         scenarios: list[Scenario]) -> list[Trajectory]:
-    """The batch fast path for a linear plant, the simulator otherwise."""
-    if not controllers:
-        return []
-    if isinstance(plant, LinearPlant):
-        return simulate_batch(plant, controllers, actuators, scenarios)
-    return [
-        simulate(plant, c, a, s, record_info=False)
-        for c, a, s in zip(controllers, actuators, scenarios, strict=True)
-    ]
-
-
-def _index(run: Trajectory, twin: Trajectory, window: tuple[float, float] | None) -> float:
-    # (2.190) per output; several outputs are summed.
-    return float(sum(
-        performance_index(run.y[:, j], twin.y[:, j], run.t, window) for j in range(run.y.shape[1])
-    ))
-
-
 def _evaluate(
     controller: TwoDofController,
     model: Any,
@@ -250,41 +229,28 @@ def _evaluate(
     twins: dict[str, Trajectory] | None = None,
 ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, Trajectory]], dict[str, Trajectory]]:
     """Index of every (design, column); returns indices, runs and the shared twins."""
-    free = Actuator.unconstrained(int(actuator.size or 1))
     controllers = {
         name: KothareController(controller, M, None, sample_time=sample_time, hold=hold)
         for name, M in gains.items()
     }
-    jobs: list[tuple[str, str, bool]] = []          # (design, scenario, constrained?)
-    shared_twin = hold == "mismatch"
-    for name in gains:
-        for s in scenarios:
-            jobs.append((name, s, True))
-            if not shared_twin:
-                jobs.append((name, s, False))
-    twin_cache = dict(twins or {})
-    if shared_twin:
-        linear = KothareController(controller, None, None, sample_time=sample_time, hold=hold)
-        missing = [s for s in scenarios if s not in twin_cache]
-        extra = _run(model, [linear] * len(missing), [free] * len(missing),
-                     [scenarios[s] for s in missing])
-        twin_cache.update(zip(missing, extra, strict=True))
-    runs = _run(
-        model,
-        [controllers[d] for d, _, _ in jobs],
-        [actuator if c else free for _, _, c in jobs],
-        [scenarios[s] for _, s, _ in jobs],
+    # With the mismatch hold every design equals the plain controller while unsaturated, so
+    # one unconstrained twin per scenario serves all designs.
+    shared = (
+        KothareController(controller, None, None, sample_time=sample_time, hold=hold)
+        if hold == "mismatch" else None
     )
-    constrained: dict[str, dict[str, Trajectory]] = {d: {} for d in gains}
-    unconstrained: dict[str, dict[str, Trajectory]] = {d: {} for d in gains}
-    for (d, s, c), run in zip(jobs, runs, strict=True):
-        (constrained if c else unconstrained)[d][s] = run
+    runs, pairs = run_pairs(model, controllers, actuator, scenarios, unconstrained=shared,
+                            twins=twins if shared is not None else None)
+    constrained: dict[str, dict[str, Trajectory]] = {
+        d: {s: runs[(d, s)] for s in scenarios} for d in gains
+    }
     indices: dict[str, dict[str, float]] = {}
     for d in gains:
         indices[d] = {}
         for label, s, window in columns:
-            twin = twin_cache[s] if shared_twin else unconstrained[d][s]
-            indices[d][label] = _index(constrained[d][s], twin, window)
+            run, twin = runs[(d, s)], pairs[(d, s)]
+            indices[d][label] = performance_index(run.y, twin.y, run.t, window)
+    twin_cache = {s: pairs[(next(iter(gains)), s)] for s in scenarios} if shared else {}
     return indices, constrained, twin_cache
 
 

@@ -56,6 +56,7 @@ def run_pairs(
     actuator: Actuator,
     scenarios: Mapping[str, Scenario],
     unconstrained: Controller | None = None,
+    twins: Mapping[str, Trajectory] | None = None,
 ) -> tuple[dict[tuple[str, str], Trajectory], dict[tuple[str, str], Trajectory]]:
     """Run every controller on every scenario, constrained and unconstrained.
 
@@ -73,6 +74,8 @@ def run_pairs(
         One controller whose unconstrained response serves as the twin of every design (for
         anti-windup designs of one linear controller the twin does not depend on ``M``).
         Without it, each controller gets its own twin.
+    twins : mapping scenario name -> Trajectory, optional
+        Shared twins already computed (with ``unconstrained``); they are reused, not rerun.
 
     Returns
     -------
@@ -112,17 +115,21 @@ def run_pairs(
             for j in jobs
         ]
     runs: dict[tuple[str, str], Trajectory] = {}
-    twins: dict[tuple[str, str], Trajectory] = {}
+    pairs: dict[tuple[str, str], Trajectory] = {}
+    if unconstrained is not None and twins is not None:
+        for s_name in scenarios:
+            if s_name in twins:
+                pairs.update({(name, s_name): twins[s_name] for name in names})
     for job, traj in zip(jobs, results, strict=True):
         kind, c_name, _, _, _, s_name = job
         if kind == "run":
             runs[(c_name, s_name)] = traj
         elif c_name == "*":
             for name in names:
-                twins[(name, s_name)] = traj
+                pairs[(name, s_name)] = traj
         else:
-            twins[(c_name, s_name)] = traj
-    return runs, twins
+            pairs[(c_name, s_name)] = traj
+    return runs, pairs
 
 
 def index_table(

@@ -46,10 +46,11 @@ def performance_index(
     """Index (2.190): mean absolute error between constrained and unconstrained outputs.
 
     ``I = 1/(N2 - N1 + 1) * sum_{i=N1}^{N2} |y(i) - y_u(i)|`` over the samples in ``window``.
+    For several outputs the per-output indices are summed.
 
     Parameters
     ----------
-    y, y_unconstrained : array_like, shape (N,) or (N, 1)
+    y, y_unconstrained : array_like, shape (N,) or (N, p)
         Constrained and unconstrained outputs on the same grid.
     t : array_like, shape (N,)
         Sample times.
@@ -59,14 +60,25 @@ def performance_index(
     Returns
     -------
     float
+
+    Examples
+    --------
+    >>> performance_index([[0, 1], [2, 1]], [[0, 0], [0, 0]], [0.0, 1.0])
+    2.0
     """
-    a, b, times = _series(y, "y"), _series(y_unconstrained, "y_unconstrained"), _series(t, "t")
-    if a.shape != b.shape or a.shape != times.shape:
-        raise DimensionError("y_unconstrained", f"{a.shape} like y and t", b.shape)
+    a = np.asarray(y, dtype=float)
+    b = np.asarray(y_unconstrained, dtype=float)
+    times = _series(t, "t")
+    a = a.reshape(len(a), -1) if a.ndim else a
+    b = b.reshape(len(b), -1) if b.ndim else b
+    if a.ndim != 2 or a.shape[0] != times.shape[0]:
+        raise DimensionError("y", f"({times.shape[0]},) or ({times.shape[0]}, p) like t", a.shape)
+    if b.shape != a.shape:
+        raise DimensionError("y_unconstrained", f"{a.shape} like y", b.shape)
     mask = window_mask(times, window)
     if not np.any(mask):
         raise InvalidArgumentError("window", "a window containing at least one sample", window)
-    return float(np.mean(np.abs(a[mask] - b[mask])))
+    return float(np.sum(np.mean(np.abs(a[mask] - b[mask]), axis=0)))
 
 
 def normed(indices: Any) -> FloatArray:

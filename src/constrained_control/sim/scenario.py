@@ -263,7 +263,7 @@ class Scenario:
 
     def samples(self, dt: float) -> int:
         """Number of samples at sample time ``dt``."""
-        return int(round(self.duration / as_positive(dt, "dt")))
+        return round(self.duration / as_positive(dt, "dt"))
 
     def reference_array(self, times: FloatArray) -> FloatArray:
         """Reference at ``times``, shape ``(len(times), n_r)``."""
