@@ -1,0 +1,38 @@
+"""Trajectory: the data frame holds every signal, the figure draws the data and the limits."""
+
+import numpy as np
+
+import constrained_control as cc
+from constrained_control.studies import double_tank as tank
+
+
+def _runs():
+    ctrl = cc.StateSpaceController(tank.pid(), sample_time=0.5)
+    scenario = cc.Scenario(100.0, reference=1.0)
+    return (cc.simulate(tank.plant(), ctrl, tank.pump(), scenario),
+            cc.simulate_unconstrained(tank.plant(), ctrl, scenario))
+
+
+def test_to_dataframe_holds_every_signal_with_names():
+    run, _ = _runs()
+    frame = run.to_dataframe()
+    assert list(frame.columns[:4]) == ["t", "r1", "lower level", "lower level_measured"]
+    np.testing.assert_array_equal(frame["pump_cmd"], run.u_cmd[:, 0])
+    np.testing.assert_array_equal(frame["pump"], run.u_applied[:, 0])
+    np.testing.assert_array_equal(frame["upper level"], run.x[:, 0])
+    assert len(frame) == 200
+    assert "controller_state" not in frame  # 2-D info stays in Trajectory.info
+    assert run.info["controller_state"].shape == (200, 2)
+
+
+def test_plot_draws_the_data_and_the_limits():
+    run, twin = _runs()
+    fig = run.plot(unconstrained=twin)
+    top, bottom = fig.axes
+    np.testing.assert_array_equal(top.lines[0].get_ydata(), run.y[:, 0])
+    np.testing.assert_array_equal(top.lines[1].get_ydata(), twin.y[:, 0])
+    applied = [line for line in bottom.lines if line.get_label() == "applied"][0]
+    np.testing.assert_array_equal(applied.get_ydata(), run.u_applied[:, 0])
+    limits = sorted({float(line.get_ydata()[0]) for line in bottom.lines
+                     if line.get_linestyle() == "--"})
+    assert limits == [0.0, 1.0]
