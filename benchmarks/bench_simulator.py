@@ -66,7 +66,7 @@ def run_python_control(plant, ctrl, scenario):
     times = np.arange(samples) * DT
     r = scenario.reference_array(times)[:, 0]
     load = scenario.load_array(times, 1)[:, 0]
-    jump_index = int(round(300.0 / DT))
+    jump_index = round(300.0 / DT)
     # the interconnected state is [plant (2), controller (2)] in the order given above
     x0 = np.zeros(system.nstates)
     first = control.input_output_response(
@@ -103,7 +103,7 @@ def main() -> dict:
                              args.repeat)
     t_general, general = best_of(
         lambda: cc.simulate(plant, ctrl, pump, scenario, record_info=False), args.repeat)
-    t_control, (times, y_pc, u_pc) = best_of(
+    t_control, (_, y_pc, u_pc) = best_of(
         lambda: run_python_control(plant, ctrl, scenario), max(1, args.repeat - 2))
 
     # the experiment as the study runs it: Ma, Mk, Mh, Ms, no AWBT and the unconstrained twin

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from constrained_control.awbt.statespace import StateSpaceController, TwoDofController
-from constrained_control.core.actuator import Actuator
 from constrained_control.core.controller import Controller, StaticGain
 from constrained_control.lti.linear_law import LinearLaw, LinearLawController
 from tests.conformance.battery import check_controller

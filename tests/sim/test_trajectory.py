@@ -31,7 +31,7 @@ def test_plot_draws_the_data_and_the_limits():
     top, bottom = fig.axes
     np.testing.assert_array_equal(top.lines[0].get_ydata(), run.y[:, 0])
     np.testing.assert_array_equal(top.lines[1].get_ydata(), twin.y[:, 0])
-    applied = [line for line in bottom.lines if line.get_label() == "applied"][0]
+    applied = next(line for line in bottom.lines if line.get_label() == "applied")
     np.testing.assert_array_equal(applied.get_ydata(), run.u_applied[:, 0])
     limits = sorted({float(line.get_ydata()[0]) for line in bottom.lines
                      if line.get_linestyle() == "--"})

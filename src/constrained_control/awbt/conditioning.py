@@ -22,9 +22,10 @@ the realizable filtered reference ``r_r = r + Jf^-1 (u_hat - u)``
 This is observer-based anti-windup (2.23) of the stacked controller with states ``(xc, xf)``
 and ``M = [0; Gf Jf^-1]``, i.e. Hanus conditioning of the stacked controller (its
 ``Gr = [0; Gf]``, ``Jr = Jf``). :class:`GeneralizedConditioningController` runs it under the
-controller contract, discretized with the mismatch held (hold ``"mismatch"``, the default, as
-:class:`~constrained_control.awbt.statespace.StateSpaceController`; see
-:mod:`constrained_control.awbt.framework`) or with ``u_hat`` held (``"applied"``); the first equals driving the plain filter with the
+controller contract, discretized with the mismatch held (hold ``"mismatch"``, the default,
+as :class:`~constrained_control.awbt.statespace.StateSpaceController`; see
+:mod:`constrained_control.awbt.framework`) or with ``u_hat`` held (``"applied"``). The first
+equals driving the plain filter with the
 held realizable reference: with inactive limits the controller is then exactly the
 unconditioned one.
 

@@ -81,7 +81,7 @@ from constrained_control.core.errors import (
 from constrained_control.core.timebase import Discrete
 from constrained_control.core.validation import FloatArray, as_matrix, as_positive
 from constrained_control.lti.linear_law import LinearLaw, LinearLawController
-from constrained_control.lti.statespace import StateSpace, discretize
+from constrained_control.lti.statespace import StateSpace
 
 __all__ = [
     "HOLDS",

@@ -182,13 +182,10 @@ class TwoDofController:
         gain = self.check_gain(M)
         nr, ny = self.reference_size, self.measurement_size
         discrete_design = isinstance(self.timebase, Discrete)
-        if discrete_design:
-            if sample_time is not None and not np.isclose(sample_time, self.timebase.sample_time):
-                raise TimebaseError(
-                    "sample_time",
-                    f"the design's sample time {self.timebase.sample_time}",
-                    sample_time,
-                )
+        if isinstance(self.timebase, Discrete):
+            own = self.timebase.sample_time
+            if sample_time is not None and not np.isclose(sample_time, own):
+                raise TimebaseError("sample_time", f"the design's sample time {own}", sample_time)
             hold = "applied"  # the same algebra in discrete time
         elif sample_time is None:
             raise InvalidArgumentError(

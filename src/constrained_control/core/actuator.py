@@ -139,9 +139,8 @@ class Actuator:
         ):
             value.setflags(write=False)
             self._cache[name] = value
-        object.__setattr__(
-            self, "_rate_limited", bool(np.any(np.isfinite(rate_lower)) or np.any(np.isfinite(rate_upper)))
-        )
+        rate_limited = bool(np.any(np.isfinite(rate_lower)) or np.any(np.isfinite(rate_upper)))
+        object.__setattr__(self, "_rate_limited", rate_limited)
 
     # -- limits as arrays -------------------------------------------------------------------
     @property
@@ -253,7 +252,7 @@ class Actuator:
         command = np.asarray(u_cmd, dtype=float)
         # A NaN command is never passed on: it holds the previous input (or 0 clipped).
         if not np.isfinite(command).all():
-            fallback = np.zeros(self.size) if u_prev is None else np.asarray(u_prev, dtype=float)
+            fallback = np.zeros(self.u_min.shape) if u_prev is None else np.asarray(u_prev, dtype=float)
             command = np.where(np.isnan(command), fallback, command)
         return np.clip(command, lower, upper)
 

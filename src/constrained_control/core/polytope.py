@@ -1,8 +1,8 @@
 """Convex polytopes ``{u : P u <= q}``, the shape of coupled input limits.
 
 The wheel-velocity limits of the mobile robot are such a set (4.31)-(4.32); velocity scaling
-and the predictive controllers use the same object as the :class:`~constrained_control.core.actuator.Actuator`
-is used for box limits.
+and the predictive controllers use it as they use the
+:class:`~constrained_control.core.actuator.Actuator` for box limits.
 
 Examples
 --------

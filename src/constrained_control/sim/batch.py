@@ -203,7 +203,7 @@ def simulate_batch(
     if np.any(has_prev):
         # bumpless start from u(-1) where the scenario gives it
         y0 = x @ C.T + U_prev @ D.T + Noise[:, 0]
-        for b in np.nonzero(has_prev)[0]:
+        for b in map(int, np.nonzero(has_prev)[0]):
             xc[b, : laws[b].n_states] = controllers[b].initial_state(R[b, 0], y0[b], U_prev[b])
     w = np.zeros(runs * (n + nu))
     zv, uv = w[: runs * n], w[runs * n :]

@@ -282,7 +282,7 @@ class Scenario:
         return out
 
     def impulse_array(self, samples: int, dt: float, n_states: int) -> FloatArray:
-        """State jumps per sample index, shape ``(samples + 1, n_states)``; row k is added at t_k."""
+        """State jumps per sample, shape ``(samples + 1, n_states)``; row k is added at t_k."""
         out = np.zeros((samples + 1, n_states))
         for i, (time, delta) in enumerate(self.impulses):
             k = int(np.ceil(float(time) / dt - _EPS))

@@ -78,7 +78,7 @@ def check_loop(plant: Plant, controller: Controller, actuator: Actuator) -> None
 
 
 def reference_window(scenario: Scenario, times: FloatArray, preview: int, dt: float) -> FloatArray:
-    """Reference sampled at ``times`` and ``preview`` samples beyond, shape ``(N + preview, n_r)``."""
+    """Reference at ``times`` and ``preview`` samples beyond, shape ``(N + preview, n_r)``."""
     if preview:
         extra = times[-1] + dt * np.arange(1, preview + 1) if len(times) else np.zeros(0)
         return scenario.reference_array(np.concatenate([times, extra]))
@@ -134,7 +134,7 @@ def simulate(
     check_loop(model, controller, actuator)
     dt = model.check_sample_time(controller.sample_time)
     samples = scenario.samples(dt)
-    times = np.arange(samples) * dt
+    times: FloatArray = np.arange(samples, dtype=float) * dt
     preview = int(getattr(controller, "preview", 0))
     reference = reference_window(scenario, times, preview, dt)
     if reference.shape[1] != controller.reference_size:

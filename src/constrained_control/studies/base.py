@@ -190,10 +190,10 @@ def load_reference(name: str) -> dict[str, Any]:
 
     Examples
     --------
-    >>> load_reference("no_such_study")
+    >>> load_reference("no_such_study")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    constrained_control.core.errors.InvalidArgumentError: name: expected a study with a reference file studies/reference/<name>.json, got 'no_such_study'
+    constrained_control.core.errors.InvalidArgumentError: name: expected a study with a ...
     """
     path = resources.files("constrained_control.studies") / "reference" / f"{name}.json"
     if not path.is_file():

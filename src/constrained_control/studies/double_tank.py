@@ -37,7 +37,10 @@ LOAD = -0.65  # load added after the saturation
 
 
 def plant(alpha: float = ALPHA, beta: float = BETA) -> LinearPlant:
-    """The linearized double tank (2.180)-(2.181): ``x' = [[-a, 0], [a, -a]] x + [b, 0] u``, ``y = x2``."""
+    """The linearized double tank (2.180)-(2.181).
+
+    ``x' = [[-a, 0], [a, -a]] x + [b, 0] u``, ``y = x2``.
+    """
     return LinearPlant(
         [[-alpha, 0.0], [alpha, -alpha]],
         [[beta], [0.0]],
@@ -65,7 +68,10 @@ def full_experiment(
     impulse: float = IMPULSE,
     load: float = LOAD,
 ) -> Scenario:
-    """Unit step at ``start``; ``x2 += impulse`` at ``start + period``; ``load`` from ``start + 2 period``.
+    """The full experiment of Table 2.6 (``period = 300``) or Table 2.9 (``period = 250``).
+
+    Unit step at ``start``; ``x2 += impulse`` at ``start + period``; ``load`` added after the
+    saturation from ``start + 2 period``.
 
     ``period = 300`` is the PID experiment (900 s, Table 2.6); ``period = 250`` the
     pole-placement one (750 s, Table 2.9).
@@ -102,7 +108,9 @@ def impulse_experiment(jump: float) -> Scenario:
 
 
 def pole_placement_polynomials() -> tuple[np.ndarray, np.ndarray]:
-    """``(Ao, Ac)`` of (2.191)-(2.197): ``Ao = (s + 0.2549)^2``, ``Ac`` roots ``-0.0257 +/- 0.0386i``.
+    """``(Ao, Ac)`` of (2.191)-(2.197).
+
+    ``Ao = (s + 0.2549)^2``, ``Ac`` with roots ``-0.0257 +/- 0.0386i``.
 
     The poles are the PID loop's: Ac at its two slowest poles, both observer poles at its
     fastest real pole (L1762-1765).

@@ -1,4 +1,4 @@
-"""Section 2.6.2 with the PID: the choice of the anti-windup gain M (Figs 2.21-2.24, Tables 2.6-2.8).
+"""Section 2.6.2 with the PID: choosing the anti-windup gain M (Figs 2.21-2.24, Tables 2.6-2.8).
 
 The double tank (2.180)-(2.181) under the Astrom-Rundqwist 2-DoF PID, with observer-based
 anti-windup (2.22)-(2.25) for the gains Ma (Astrom: eig(F - M H) = -0.05, -0.05), Mk (Kapoor
@@ -76,7 +76,7 @@ def tables(sample_time: float) -> dict[str, pd.DataFrame]:
     }
 
 
-def cautiousness(gammas: np.ndarray) -> dict[str, float]:
+def cautiousness(gammas: np.ndarray) -> dict[str, Any]:
     """Fig 2.24: where the cautious-Hanus locus meets the real axis, and its limit."""
     pid = tank.pid()
     locus = design.cautious_locus(pid, gammas)
