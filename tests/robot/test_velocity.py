@@ -14,6 +14,7 @@ from constrained_control.robot.unicycle import wheels_from_body
 from constrained_control.robot.velocity import (
     scaled_command,
     velocity_scaling,
+    velocity_scalings,
     wheel_velocity_polytope,
 )
 
@@ -101,3 +102,10 @@ def test_scaled_path_equals_unconstrained_path_by_arc_length():
         k = straight_path_curvature(z[1], z[2], l1, l2, nonlinear=True)
         v, omega, _ = scaled_command(LIMITS, 0.2, k)
         assert LIMITS.contains([v, omega], tol=1e-12)
+
+
+def test_vectorized_scalings_equal_the_scalar_rule():
+    k = np.random.default_rng(3).uniform(-20, 20, 300)
+    for v_des in (0.2, -0.15, 0.0):
+        expected = [velocity_scaling(LIMITS, v_des, kk) for kk in k]
+        np.testing.assert_allclose(velocity_scalings(LIMITS, v_des, k), expected, rtol=1e-15)

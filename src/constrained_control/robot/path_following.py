@@ -25,9 +25,16 @@ Examples
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
+
+from constrained_control.core.controller import Controller
 from constrained_control.core.errors import InvalidArgumentError
-from constrained_control.core.validation import as_positive
+from constrained_control.core.polytope import Polytope
+from constrained_control.core.validation import FloatArray, as_positive, as_vector
+from constrained_control.robot.velocity import velocity_scalings
 
 
 def peak_distance_gains(peak_distance: float, damping: float) -> tuple[float, float]:
@@ -104,3 +111,263 @@ def straight_path_curvature(
     sign = 1.0 if forward else -1.0
     # (4.36) omega = -l1 v d - l2 |v| theta_e  ->  k = -l1 d - l2 sgn(v) theta_e
     return -gain * distance - l2 * sign * heading_error
+
+
+# --------------------------------------------------------------------------------------------
+# Paths of straight sections and the linear receding-horizon path follower (4.52)-(4.69)
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CornerPath:
+    """Two straight sections meeting at a corner ``C`` (Fig 4.9), or one infinite straight line.
+
+    Parameters
+    ----------
+    corner : array_like, shape (2,)
+        ``C = (x_c, y_c)`` [m]; for a straight path, any point of the line.
+    heading_in : float
+        ``theta_1``, direction of the incoming section [rad].
+    heading_out : float, optional
+        ``theta_2``, direction of the outgoing section, ``|theta_2 - theta_1| < pi``; None for a
+        straight path.
+
+    Examples
+    --------
+    >>> path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
+    >>> [round(e, 12) for e in path.frame_errors([-1.0, 0.2, 0.1], 0)]  # s, d, heading error
+    [-1.0, 0.2, 0.1]
+    """
+
+    corner: Any
+    heading_in: float
+    heading_out: float | None = None
+
+    def __post_init__(self) -> None:
+        c = as_vector(self.corner, "corner", 2)
+        object.__setattr__(self, "corner", c)
+        if self.heading_out is not None:
+            turn = _wrap(float(self.heading_out) - float(self.heading_in))
+            if not abs(turn) < math.pi:
+                raise InvalidArgumentError("heading_out", "|theta_2 - theta_1| < pi", turn)
+
+    @property
+    def sections(self) -> int:
+        """Number of sections (1 or 2)."""
+        return 1 if self.heading_out is None else 2
+
+    @property
+    def turn(self) -> float:
+        """``theta_2 - theta_1`` wrapped to ``(-pi, pi)`` (0 for a straight path)."""
+        if self.heading_out is None:
+            return 0.0
+        return _wrap(float(self.heading_out) - float(self.heading_in))
+
+    def heading(self, section: int) -> float:
+        """Direction of section 0 (incoming) or 1 (outgoing)."""
+        return float(self.heading_in) if section == 0 else float(self.heading_in) + self.turn
+
+    def frame_errors(self, posture: Any, section: int) -> tuple[float, float, float]:
+        """``(s, d, theta_e)`` of a posture in the frame of a section (Fig 4.9).
+
+        ``s`` runs along the section with 0 at the corner, ``d`` is positive to the left,
+        ``theta_e = theta - theta_section`` wrapped to ``[-pi, pi)``.
+        """
+        p = as_vector(posture, "posture", 3)
+        phi = self.heading(section)
+        dx, dy = p[0] - self.corner[0], p[1] - self.corner[1]
+        s = math.cos(phi) * dx + math.sin(phi) * dy
+        d = -math.sin(phi) * dx + math.cos(phi) * dy
+        return float(s), float(d), _wrap(float(p[2]) - phi)
+
+    def past_bisector(self, s: Any, d: Any) -> Any:
+        """True where ``(s, d)`` (frame of section 0) is closer to section 1 (4.65), (4.69).
+
+        The interior bisector of the corner has the normal ``beta = (theta_2 - theta_1) / 2``
+        in the frame of the incoming section; past it means ``s cos(beta) + d sin(beta) >= 0``.
+        """
+        beta = 0.5 * self.turn  # (4.64) beta = (theta_2 - theta_1) / 2
+        return np.asarray(s) * math.cos(beta) + np.asarray(d) * math.sin(beta) >= 0.0
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class FollowerState:
+    """State of :class:`RecedingHorizonPathFollower`.
+
+    Attributes
+    ----------
+    section : int
+        Active section (0 incoming, 1 outgoing).
+    curvature_plan : numpy.ndarray, shape (N,)
+        ``Phi`` of the previous sample, used to predict the corner arrival (4.68).
+    scaling_plan : numpy.ndarray, shape (N,)
+        ``Gamma`` of the previous sample (4.63).
+    """
+
+    section: int
+    curvature_plan: Any
+    scaling_plan: Any
+
+
+class RecedingHorizonPathFollower(Controller):
+    """The linear receding-horizon path follower with velocity scaling (4.52)-(4.69).
+
+    On the linearized model (4.53)-(4.54) with ``omega = v phi`` the quadratic criterion
+    (reconstruction, DETAILS 5.4)::
+
+        J = sum_{n=1}^{N} (z(k+n) - r(k+n))^T Q (z(k+n) - r(k+n)) + lambda sum_{n=0}^{N-1} phi^2
+
+    with ``z = (d, theta)``, ``r = (0, theta_r)``, ``Q = diag(1, rho)`` has the explicit
+    minimizer ``Phi = (G^T Q G + lambda I)^-1 G^T Q (R_bar - F z - H R)`` (4.62), whose gain is
+    constant (the predictor uses ``v = v_des``). Each sample (Algorithm 4.3.1, reconstruction):
+
+    1. ``(s, d, theta_e)`` relative to the active section;
+    2. predict the posture with the previous ``Phi`` and the scaled velocities
+       ``v(i) = gamma(i) v_des`` (4.68) and find the first predicted sample past the bisector,
+       ``n_hat`` (4.69);
+    3. the reference headings ``theta_r(k+n)``: the active section's for ``n < n_hat``, the next
+       section's after (4.66);
+    4. ``Phi`` from (4.62), with the distance feedback scheduled by ``sin(theta_e)/theta_e`` when
+       ``scheduling`` is on (the "nonlinear scheduling" of Fig 4.12, reconstruction);
+    5. ``Gamma``: the velocity scaling (4.45) of each ``phi(k+n)`` (4.63);
+    6. apply ``v = gamma(0) v_des``, ``omega = v phi(0)``;
+    7. make the next section active when the robot itself crosses the bisector.
+
+    Parameters
+    ----------
+    path : CornerPath
+        The path.
+    desired_velocity : float
+        ``v_des`` [m/s] (0.2 in the thesis).
+    polytope : Polytope, optional
+        Velocity constraints in ``(v, omega)`` (4.31); None for the unconstrained controller.
+    sample_time : float
+        ``T`` [s] (0.04).
+    horizon : int
+        ``N`` (100: a corner is seen 0.8 m ahead at 0.2 m/s).
+    input_weight : float
+        ``lambda`` on ``phi^2``. The thesis prints 0.0001; DETAILS 5.4 found that 0.0075 with
+        scheduling reproduces the 7.6 s of Fig 4.13 (the literal value makes the robot loop).
+    heading_weight : float
+        ``rho``, the heading entry of ``Q`` (0.02).
+    scheduling : bool
+        Schedule the distance feedback by ``sin(theta_e)/theta_e``.
+
+    Examples
+    --------
+    >>> follower = RecedingHorizonPathFollower(CornerPath([0, 0], 0.0), 0.2, horizon=50)
+    >>> state = follower.initial_state([0.0], [0.0, 0.0, 0.0])
+    >>> follower.output(state, [0.0], [0.0, 0.0, 0.0])   # on the path: straight ahead
+    array([0.2, 0. ])
+    """
+
+    input_size = 2
+    reference_size = 1
+    measurement_size = 3
+
+    def __init__(
+        self,
+        path: CornerPath,
+        desired_velocity: float,
+        polytope: Polytope | None = None,
+        sample_time: float = 0.04,
+        horizon: int = 100,
+        input_weight: float = 0.0075,
+        heading_weight: float = 0.02,
+        scheduling: bool = True,
+    ) -> None:
+        self.path = path
+        self.desired_velocity = as_positive(desired_velocity, "desired_velocity")
+        self.polytope = polytope
+        self.sample_time = as_positive(sample_time, "sample_time")
+        if int(horizon) < 1:
+            raise InvalidArgumentError("horizon", "an integer >= 1", horizon)
+        self.horizon = int(horizon)
+        self.input_weight = as_positive(input_weight, "input_weight")
+        self.heading_weight = as_positive(heading_weight, "heading_weight", allow_zero=True)
+        self.scheduling = bool(scheduling)
+        self._build()
+
+    def _build(self) -> None:
+        """Prediction matrices of (4.54) stacked over the horizon and the gain of (4.62)."""
+        N, T, v = self.horizon, self.sample_time, self.desired_velocity
+        A = np.array([[1.0, T * v], [0.0, 1.0]])  # (4.54)
+        B = np.array([T**2 * v**2 / 2.0, T * v])  # (4.54)
+        E = np.array([[0.0, -T * v], [0.0, 0.0]])  # (4.54), acting on r = (0, theta_r)
+        powers = [np.eye(2)]
+        for _ in range(N):
+            powers.append(A @ powers[-1])
+        F = np.vstack([powers[n] for n in range(1, N + 1)])  # z(k+n) = A^n z(k) + ...
+        G = np.zeros((2 * N, N))
+        H = np.zeros((2 * N, N))  # acting on the stacked theta_r(k), ..., theta_r(k+N-1)
+        for n in range(1, N + 1):
+            for i in range(n):
+                G[2 * (n - 1):2 * n, i] = powers[n - 1 - i] @ B
+                H[2 * (n - 1):2 * n, i] = (powers[n - 1 - i] @ E)[:, 1]
+        Qbar = np.kron(np.eye(N), np.diag([1.0, self.heading_weight]))  # Q = diag(1, rho)
+        hessian = G.T @ Qbar @ G + self.input_weight * np.eye(N)  # G^T Q G + lambda I
+        self._gain = np.linalg.solve(hessian, G.T @ Qbar)  # (4.62) (G^T Q G + lambda I)^-1 G^T Q
+        self._F, self._H = F, H
+
+    # -- the controller contract ------------------------------------------------------------
+
+    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> FollowerState:
+        return FollowerState(0, np.zeros(self.horizon), np.ones(self.horizon))
+
+    def output(self, state: FollowerState, r: Any, y: Any) -> FloatArray:
+        plan = self._plan(state, self._measurement(y))
+        return np.array([plan["v"], plan["omega"]])
+
+    def update(self, state: FollowerState, r: Any, y: Any, u_applied: Any) -> FollowerState:
+        posture = self._measurement(y)
+        plan = self._plan(state, posture)
+        section = plan["section"]
+        return FollowerState(section, plan["phi"], plan["gamma"])
+
+    def info(self, state: FollowerState) -> dict[str, Any]:
+        return {"section": state.section, "gamma": float(state.scaling_plan[0]),
+                "phi": float(state.curvature_plan[0])}
+
+    # -- one sample of Algorithm 4.3.1 ------------------------------------------------------
+
+    def predict_corner(self, posture: Any, section: int, phi: Any, gamma: Any) -> int:
+        """``n_hat``: first predicted sample past the bisector (4.68)-(4.69); N if none."""
+        if section != 0 or self.path.sections == 1:
+            return self.horizon
+        s, d, theta_e = self.path.frame_errors(posture, 0)
+        T = self.sample_time
+        v = np.asarray(gamma) * self.desired_velocity  # (4.63) scaled velocities
+        omega = v * np.asarray(phi)
+        heading = theta_e + T * np.concatenate([[0.0], np.cumsum(omega)[:-1]])  # (4.68)
+        chord = heading + 0.5 * T * omega
+        s_hat = s + T * np.cumsum(v * np.cos(chord))  # (4.68) s(k+n), n = 1..N
+        d_hat = d + T * np.cumsum(v * np.sin(chord))  # (4.68) d(k+n)
+        past = self.path.past_bisector(s_hat, d_hat)  # (4.69)
+        return int(np.argmax(past)) + 1 if np.any(past) else self.horizon
+
+    def _plan(self, state: FollowerState, posture: FloatArray) -> dict[str, Any]:
+        section = state.section
+        if section == 0 and self.path.sections == 2:
+            s0, d0, _ = self.path.frame_errors(posture, 0)
+            if bool(self.path.past_bisector(s0, d0)):  # step 7: the robot crossed the bisector
+                section = 1
+        _, d, theta_e = self.path.frame_errors(posture, section)
+        n_hat = self.predict_corner(posture, section, state.curvature_plan, state.scaling_plan)
+        N = self.horizon
+        # (4.66) theta_r(k+n) relative to the active section: 0 before n_hat, the turn after
+        theta_r = np.where(np.arange(N + 1) >= n_hat, self.path.turn, 0.0)
+        R_bar = np.column_stack([np.zeros(N), theta_r[1:]]).ravel()  # r(k+1), ..., r(k+N)
+        gain_d = math.sin(theta_e) / theta_e if (self.scheduling and theta_e != 0.0) else 1.0
+        z = np.array([gain_d * d, theta_e])  # scheduled distance feedback
+        phi = self._gain @ (R_bar - self._F @ z - self._H @ theta_r[:N])  # (4.62)
+        if self.polytope is None:
+            gamma = np.ones(N)
+        else:
+            gamma = velocity_scalings(self.polytope, self.desired_velocity, phi)  # (4.63)
+        v = float(gamma[0]) * self.desired_velocity  # step 6
+        return {"section": section, "phi": phi, "gamma": gamma, "v": v,
+                "omega": v * float(phi[0]), "n_hat": n_hat}

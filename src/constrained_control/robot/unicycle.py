@@ -33,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from constrained_control.core.errors import DimensionError, NonFiniteError
+from constrained_control.core.plant import NonlinearPlant
+from constrained_control.core.timebase import Continuous, Discrete
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
 
 
@@ -212,3 +214,31 @@ def _check_pairs(array: FloatArray, name: str) -> None:
         raise DimensionError(name, "(2,) or (N, 2)", array.shape)
     if not np.all(np.isfinite(array)):
         raise NonFiniteError(name)
+
+
+def unicycle_plant(sample_time: float | None = None) -> Any:
+    """The unicycle as a :class:`~constrained_control.core.plant.NonlinearPlant`.
+
+    State and output are the posture ``(x, y, theta)``, the input is ``(v, omega)``.
+
+    Parameters
+    ----------
+    sample_time : float, optional
+        Given: a discrete plant stepping with the exact discretization (4.2) (inputs held over
+        the sample, as the simulator does). None: the continuous kinematics (4.1), integrated
+        by the simulator's RK4.
+
+    Examples
+    --------
+    >>> plant = unicycle_plant(0.5)
+    >>> plant.step(np.zeros(3), np.array([0.2, 0.0]), 0.5).round(12)
+    array([0.1, 0. , 0. ])
+    """
+    names = {"state_names": ["x", "y", "theta"], "input_names": ["v", "omega"],
+             "output_names": ["x", "y", "theta"]}
+    if sample_time is None:
+        return NonlinearPlant(lambda t, x, u: unicycle_derivative(x, u), lambda t, x: x,
+                              3, 2, 3, Continuous(), **names)
+    T = as_positive(sample_time, "sample_time")
+    return NonlinearPlant(lambda t, x, u: unicycle_step(x, u, T), lambda t, x: x,
+                          3, 2, 3, Discrete(T), **names)

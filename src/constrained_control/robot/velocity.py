@@ -29,12 +29,13 @@ Examples
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.core.polytope import Polytope
-from constrained_control.core.validation import as_positive
+from constrained_control.core.validation import FloatArray, as_positive
 
 
 def wheel_velocity_polytope(
@@ -153,3 +154,26 @@ def scaled_command(
     gamma = velocity_scaling(polytope, desired_velocity, curvature)
     v = gamma * float(desired_velocity)  # (4.42) v = gamma v_des
     return v, v * float(curvature), gamma  # (4.43) omega = v k(d, theta_e)
+
+
+def velocity_scalings(polytope: Polytope, desired_velocity: float, curvatures: Any) -> FloatArray:
+    """Vectorized (4.45) for a sequence of curvatures: the scaling vector ``Gamma`` of (4.63).
+
+    Equal to ``[velocity_scaling(polytope, v_des, k) for k in curvatures]``.
+
+    Examples
+    --------
+    >>> limits = wheel_velocity_polytope(0.5, -0.2, 0.2)
+    >>> velocity_scalings(limits, 0.4, [0.0, 0.0])
+    array([0.5, 0.5])
+    """
+    if polytope.dimension != 2:
+        raise InvalidArgumentError("polytope", "a polytope in (v, omega), dimension 2",
+                                   polytope.dimension)
+    k = np.asarray(curvatures, dtype=float).ravel()
+    v_des = float(desired_velocity)
+    directions = v_des * np.vstack([np.ones_like(k), k])  # (4.44) v_des (1, k)^T, one per column
+    projected = polytope.P @ directions  # P' for every curvature
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        ratios = np.where(projected > 0, polytope.q[:, None] / projected, np.inf)
+    return np.asarray(np.minimum(1.0, ratios.min(axis=0)))  # (4.45)
