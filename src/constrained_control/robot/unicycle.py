@@ -216,7 +216,7 @@ def _check_pairs(array: FloatArray, name: str) -> None:
         raise NonFiniteError(name)
 
 
-def unicycle_plant(sample_time: float | None = None) -> Any:
+def unicycle_plant(sample_time: float | None = None) -> NonlinearPlant:
     """The unicycle as a :class:`~constrained_control.core.plant.NonlinearPlant`.
 
     State and output are the posture ``(x, y, theta)``, the input is ``(v, omega)``.
@@ -234,11 +234,12 @@ def unicycle_plant(sample_time: float | None = None) -> Any:
     >>> plant.step(np.zeros(3), np.array([0.2, 0.0]), 0.5).round(12)
     array([0.1, 0. , 0. ])
     """
-    names = {"state_names": ["x", "y", "theta"], "input_names": ["v", "omega"],
-             "output_names": ["x", "y", "theta"]}
+    posture_names = ["x", "y", "theta"]
     if sample_time is None:
         return NonlinearPlant(lambda t, x, u: unicycle_derivative(x, u), lambda t, x: x,
-                              3, 2, 3, Continuous(), **names)
+                              3, 2, 3, Continuous(), state_names=posture_names,
+                              input_names=["v", "omega"], output_names=posture_names)
     T = as_positive(sample_time, "sample_time")
     return NonlinearPlant(lambda t, x, u: unicycle_step(x, u, T), lambda t, x: x,
-                          3, 2, 3, Discrete(T), **names)
+                          3, 2, 3, Discrete(T), state_names=posture_names,
+                          input_names=["v", "omega"], output_names=posture_names)
