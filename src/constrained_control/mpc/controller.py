@@ -309,6 +309,20 @@ class PredictiveController(Controller):
         return report
 
     # -- internals -------------------------------------------------------------------------------
+    def _parameters(self, x: FloatArray, z: FloatArray, u_prev: FloatArray,
+                    refs: FloatArray) -> FloatArray:
+        # MPCProblem.parameters without its validation (the shapes are the controller's own)
+        aug = self.problem.augmented
+        n, nz, nm, m = aug.n_plant, aug.n_integral, aug.n_input_memory, aug.n_inputs
+        p = np.empty(self.problem.n_parameters)
+        p[:n] = x
+        p[n : n + nz] = z
+        p[n + nz : n + nz + nm] = u_prev
+        start = n + nz + nm
+        p[start : start + m] = u_prev
+        p[start + m :].reshape(-1, aug.n_outputs)[:] = refs  # r(k..k+N2), held without preview
+        return p
+
     def _project(self, u: FloatArray, u_prev: FloatArray) -> FloatArray:
         if self._limits is None or self.actuator is None:
             return u
@@ -345,7 +359,7 @@ class PredictiveController(Controller):
             return _Decision(held, state.x_hat, None, None, "hard", base, refs, y)
         x_filtered = state.x_hat + self.observer_gain @ (y - self._C @ state.x_hat)
         problem = self.problem
-        p = problem.parameters(x_filtered, state.z, state.u_prev, refs)
+        p = self._parameters(x_filtered, state.z, state.u_prev, refs)
         warm_hard = state.warm if state.warm_qp == "hard" else None
         solution = self._solve(self._solver, problem.qp, p, warm_hard, state.plan)
         qp_name = "hard"

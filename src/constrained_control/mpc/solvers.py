@@ -181,6 +181,8 @@ class DaqpSolver(QPSolver):
         if flag < 0:
             raise InvalidArgumentError("qp", "a QP DAQP can set up (H positive definite)", flag)
         self._model.settings = self._settings
+        self._bu = np.concatenate([self._vhi, np.full(self.m, np.inf)])
+        self._bl = np.concatenate([self._vlo, np.full(self.m, -np.inf)])
 
     def _sense(self, warm: WarmStart | None) -> np.ndarray:
         sense = self._sense0.copy()
@@ -197,8 +199,9 @@ class DaqpSolver(QPSolver):
     def solve(
         self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
     ) -> QPSolution:
-        bu = np.concatenate([self._vhi, upper])  # DAQP reads +-inf as no bound
-        bl = np.concatenate([self._vlo, lower])
+        bu, bl = self._bu, self._bl  # DAQP copies them in update; +-inf means no bound
+        bu[self.n :] = upper
+        bl[self.n :] = lower
         try:
             self._model.update(f=np.asarray(f, float), bupper=bu, blower=bl,
                                sense=self._sense(warm))
