@@ -166,11 +166,12 @@ def run(quick: bool = False) -> StudyResult:
     # -- Fig 4.17: parameter variation ----------------------------------------------------
     rows17 = []
     runs17 = {}
-    for name, settings in {"lambda 0.001": {"input_weight": 0.001},
-                           "lambda 0.0075": {"input_weight": 0.0075},
-                           "lambda 0.05": {"input_weight": 0.05},
-                           "rho 0.002": {"heading_weight": 0.002},
-                           "rho 0.2": {"heading_weight": 0.2}}.items():
+    variations: dict[str, dict[str, Any]] = {"lambda 0.001": {"input_weight": 0.001},
+                                             "lambda 0.0075": {"input_weight": 0.0075},
+                                             "lambda 0.05": {"input_weight": 0.05},
+                                             "rho 0.002": {"heading_weight": 0.002},
+                                             "rho 0.2": {"heading_weight": 0.2}}
+    for name, settings in variations.items():
         if quick and name in ("lambda 0.001", "rho 0.002"):
             continue
         traj = follow(p90, (-1.0, 0.0, 0.0), 15.0, **settings)
