@@ -1,0 +1,483 @@
+"""Closed-loop, event-based trajectory execution (thesis Sections 3.2-3.4, Figs 3.2-3.5).
+
+The execution module of Fig 3.4 runs at the controller rate. It is initialized with a plan
+(:class:`~constrained_control.trajectory.generation.Plan`), reads the motion observations (the
+posture) and the saturation of the controllers, and outputs the reference of the motion
+controller (:mod:`~constrained_control.trajectory.tracking`). :class:`TrajectoryExecutor` is the
+execution module and the motion controller together, as one library
+:class:`~constrained_control.core.controller.Controller`: its measurement is the posture, its
+command the wheel velocities ``(v_r, v_l)`` [m/s], and ``update(..., u_applied)`` is the
+saturation feedback of Figs 3.2 and 3.4. Three ways to advance the path parameter ``s`` [m]:
+
+``"time"``
+    The traditional scheme (Fig 3.3): ``s = s_n(t)``, the time-based schedule of the plan. The
+    executor cannot see the saturation; the reference "winds up" ahead of the robot.
+``"path_velocity"``
+    The path velocity controller (Fig 3.2; Dahl and Nielsen 1990, DETAILS 4): the path speed
+    ``sdot`` follows the profile ``v_n(s)`` with the plan's acceleration while nothing saturates
+    and is multiplied by the saturation ratio ``sigma < 1`` when something does::
+
+        sigma = gamma * min_i (u_applied,i / u_cmd,i)         gamma: velocity scaling (4.45)
+        sdot(k+1) = min( v_n(s) phi(lead),  sdot(k) + a dt  if sigma = 1,  sigma sdot(k) else )
+        s(k+1) = s(k) + dt sdot(k+1)
+
+    ``phi`` is the measurement feedback of Fig 3.2: 1 while the reference leads the robot's
+    projection onto the path by less than half of ``maximum_lead``, falling linearly to 0 at
+    ``maximum_lead``, so the reference cannot run away from the robot.
+``"path_based"``
+    Tarn et al. (1994, 1996): the reference is the point of the path at the robot's own
+    progress, ``s = max(s, projection)``; the trajectory "waits for the robot". The
+    feed-forward speed follows the same rule as above.
+
+With ``scaling`` on, the motion command ``(v, omega)`` is scaled into the velocity polytope
+(4.45), so the commanded wheel velocities stay inside the limits and the robot keeps its
+direction; ``gamma`` is then the saturation signal.
+
+Events (the second task description of Section 3.3, and 3.4): an :class:`Obstacle` within the
+sensor range pauses the execution (the robot stops) or hands it to a semi-autonomous
+``avoidance`` law, and the same plan resumes at the same (or the robot's projected) path
+parameter when the obstacle has gone, without re-planning; the end of the path hands over to
+posture stabilization (Morin and Samson, Section 4.4) or stops ("mission accomplished"); a
+scheduled :class:`Replan` asks the generator for a new plan that starts at the current
+reference and speed; a :class:`RateChange` changes the execution's update period (encoder to
+camera). The bumpless transfers of 3.3.1 are: the new plan starts where the old reference is,
+at its speed; the hand-over to posture stabilization happens once the path reference has come
+to rest at the target; the path parameter is propagated in physical time, so a change of the
+update period does not change the path speed.
+
+Examples
+--------
+>>> from constrained_control.core.actuator import Actuator
+>>> from constrained_control.sim.scenario import Scenario
+>>> from constrained_control.sim.simulator import simulate
+>>> from constrained_control.trajectory.generation import TaskCriteria, TrajectoryGenerator
+>>> from constrained_control.trajectory.tracking import wheel_unicycle_plant
+>>> plan = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3)).plan([[0, 0], [1, 0], [1, 1]])
+>>> executor = TrajectoryExecutor(plan, execution="path_velocity", sample_time=0.04)
+>>> traj = simulate(wheel_unicycle_plant(0.04, 0.54), executor, Actuator(-0.25, 0.25, size=2),
+...                 Scenario(16.0, reference=0.0, initial_state=[0.0, 0.0, 0.0]))
+>>> str(traj.info["mode"][-1]), bool(np.hypot(*(traj.x[-1, :2] - [1, 1])) < 0.03)
+('accomplished', True)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from constrained_control.core.controller import Controller
+from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
+from constrained_control.core.polytope import Polytope
+from constrained_control.core.validation import FloatArray, as_positive, as_vector
+from constrained_control.robot.posture import MorinSamsonController, velocity_from_chained
+from constrained_control.robot.unicycle import wheels_from_body
+from constrained_control.trajectory.generation import Plan, TrajectoryGenerator, wrap_angle
+from constrained_control.trajectory.tracking import TrackingGains, tracking_command
+
+EXECUTION_MODES = ("time", "path_velocity", "path_based")
+"""The ways of advancing the path parameter (see the module docstring)."""
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A circular obstacle that is present during ``[appears, clears)``.
+
+    Parameters
+    ----------
+    position : array_like, shape (2,)
+        Centre [m].
+    radius : float
+        [m].
+    appears, clears : float
+        Times between which it is there [s] (e.g. a person crossing the path).
+
+    Examples
+    --------
+    >>> Obstacle([1.0, 0.0], 0.1, 2.0, 5.0).blocks([0.8, 0.0], 3.0, sensor_range=0.2)
+    True
+    """
+
+    position: Any
+    radius: float
+    appears: float = 0.0
+    clears: float = math.inf
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", as_vector(self.position, "position", 2))
+        as_positive(self.radius, "radius")
+        if not float(self.clears) > float(self.appears):
+            raise InvalidArgumentError("clears", "a time after appears", self.clears)
+
+    def blocks(self, position: Any, time: float, sensor_range: float) -> bool:
+        """True when present at ``time`` and within ``sensor_range`` of ``position``'s edge."""
+        if not self.appears <= time < self.clears:
+            return False
+        gap = float(np.hypot(*(as_vector(position, "position")[:2] - self.position)))
+        return gap - self.radius <= sensor_range
+
+
+@dataclass(frozen=True)
+class Replan:
+    """A re-planning event: at ``time`` the generator plans a new route from the current
+    reference through ``waypoints`` (the last one the new target).
+
+    Examples
+    --------
+    >>> Replan(3.0, [[1.0, 1.0]]).waypoints.shape
+    (1, 2)
+    """
+
+    time: float
+    waypoints: Any
+    final_heading: float | None = None
+
+    def __post_init__(self) -> None:
+        points = np.asarray(self.waypoints, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 1:
+            raise InvalidArgumentError("waypoints", "shape (M, 2), M >= 1", points.shape)
+        object.__setattr__(self, "waypoints", points)
+
+
+@dataclass(frozen=True)
+class RateChange:
+    """From ``time`` on, the execution updates its reference every ``period`` controller samples
+    (e.g. 1 with encoder odometry, 25 when it waits for camera fixes).
+
+    Examples
+    --------
+    >>> RateChange(5.0, 25).period
+    25
+    """
+
+    time: float
+    period: int
+
+    def __post_init__(self) -> None:
+        if int(self.period) != self.period or self.period < 1:
+            raise InvalidArgumentError("period", "an integer >= 1", self.period)
+
+
+@dataclass(frozen=True)
+class ExecutorState:
+    """State of :class:`TrajectoryExecutor` (an explicit value).
+
+    Attributes
+    ----------
+    plan : Plan
+        The plan being executed.
+    position : float
+        Path parameter ``s`` of the reference [m].
+    speed : float
+        Path speed ``sdot`` of the reference [m/s].
+    mode : str
+        ``"follow"``, ``"pause"``, ``"avoid"``, ``"posture"`` or ``"accomplished"``.
+    sample : int
+        Index ``k`` of the current sample.
+    elapsed : float
+        Clock of the time-based schedule since the plan started [s].
+    period : int
+        Execution update period [samples].
+    since_update : int
+        Samples since the last update of the reference.
+    projection : float
+        The robot's projection onto the path at the last update [m].
+    saturation : float
+        ``sigma`` of the last sample.
+    event : str
+        Event handled at the last update ("" for none).
+    posture_start : int
+        Sample at which posture stabilization started (-1 before).
+    posture_measurement : numpy.ndarray or None
+        Chained-form measurement ``y(k)`` of the current Morin-Samson period (4.72).
+    """
+
+    plan: Plan
+    position: float
+    speed: float
+    mode: str
+    sample: int
+    elapsed: float
+    period: int
+    since_update: int
+    projection: float
+    saturation: float
+    event: str
+    posture_start: int
+    posture_measurement: Any
+
+
+class TrajectoryExecutor(Controller):
+    """The execution module of Fig 3.4 with the motion controller below it.
+
+    Parameters
+    ----------
+    plan : Plan
+        Initial plan (from :class:`~constrained_control.trajectory.generation.TrajectoryGenerator`).
+    execution : str
+        ``"time"``, ``"path_velocity"`` or ``"path_based"`` (module docstring).
+    generator : TrajectoryGenerator, optional
+        Needed for :class:`Replan` events.
+    wheel_base : float
+        ``b`` [m] (0.54 m, the thesis robot).
+    polytope : Polytope, optional
+        Velocity constraints in ``(v, omega)`` (4.31); default ``plan.constraints``.
+    scaling : bool
+        Scale the motion command into ``polytope`` (4.45). Off: the actuator clips the wheels.
+    gains : TrackingGains
+        Motion controller gains.
+    sample_time : float
+        Controller sample time [s] (0.04 s in the thesis).
+    maximum_lead : float
+        Largest lead of the reference over the robot's projection that the path velocity
+        controller allows [m].
+    obstacles : sequence of Obstacle
+        Obstacles in the environment.
+    sensor_range : float
+        Distance at which the range sensor reports an obstacle [m].
+    avoidance : callable, optional
+        ``avoidance(time, posture) -> (v, omega)``: the semi-autonomous mode during an
+        obstacle. None: the robot stops and waits.
+    replans : sequence of Replan
+        Scheduled re-planning events.
+    rate_changes : sequence of RateChange
+        Scheduled changes of the execution update period.
+    goal_controller : MorinSamsonController, optional
+        Posture stabilization at the target after the path; its period must be a multiple of
+        ``sample_time``. None: stop at the end of the path.
+    handover_distance : float
+        Distance to the target at which the executor hands over at the end of the path [m].
+    projection_window : float
+        Arc-length window of the local projection [m].
+
+    Examples
+    --------
+    >>> from constrained_control.trajectory.generation import TaskCriteria, TrajectoryGenerator
+    >>> plan = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3)).plan([[0, 0], [1, 0]])
+    >>> ex = TrajectoryExecutor(plan, sample_time=0.04)
+    >>> s = ex.initial_state([0.0], [0.0, 0.0, 0.0])
+    >>> ex.output(s, [0.0], [0.0, 0.0, 0.0])           # at rest on the start: wheels at rest
+    array([0., 0.])
+    >>> s = ex.update(s, [0.0], [0.0, 0.0, 0.0], [0.0, 0.0])
+    >>> round(s.speed, 4), round(s.position, 5)  # sdot = v_n(0) (the creep speed), s = dt sdot
+    (0.01, 0.0004)
+    """
+
+    input_size = 2
+    reference_size = 1
+    measurement_size = 3
+
+    def __init__(
+        self,
+        plan: Plan,
+        execution: str = "path_velocity",
+        generator: TrajectoryGenerator | None = None,
+        wheel_base: float = 0.54,
+        polytope: Polytope | None = None,
+        scaling: bool = True,
+        gains: TrackingGains | None = None,
+        sample_time: float = 0.04,
+        maximum_lead: float = 0.1,
+        obstacles: Sequence[Obstacle] = (),
+        sensor_range: float = 0.3,
+        avoidance: Callable[[float, FloatArray], Any] | None = None,
+        replans: Sequence[Replan] = (),
+        rate_changes: Sequence[RateChange] = (),
+        goal_controller: MorinSamsonController | None = None,
+        handover_distance: float = 0.05,
+        projection_window: float = 0.5,
+    ) -> None:
+        if not isinstance(plan, Plan):
+            raise ArgumentTypeError("plan", "a Plan", plan)
+        if execution not in EXECUTION_MODES:
+            raise InvalidArgumentError("execution", f"one of {EXECUTION_MODES}", execution)
+        if replans and generator is None:
+            raise InvalidArgumentError("generator", "a TrajectoryGenerator for Replan events")
+        self.plan = plan
+        self.execution = execution
+        self.generator = generator
+        self.wheel_base = as_positive(wheel_base, "wheel_base")
+        self.polytope = polytope if polytope is not None else plan.constraints
+        self.scaling = bool(scaling) and self.polytope is not None
+        self.gains = gains if gains is not None else TrackingGains()
+        self.sample_time = as_positive(sample_time, "sample_time")
+        self.maximum_lead = as_positive(maximum_lead, "maximum_lead")
+        self.obstacles = tuple(obstacles)
+        self.sensor_range = as_positive(sensor_range, "sensor_range", allow_zero=True)
+        self.avoidance = avoidance
+        self.replans = {self._sample_of(e.time): e for e in replans}
+        self.rate_changes = {self._sample_of(e.time): e for e in rate_changes}
+        self.goal_controller = goal_controller
+        if goal_controller is not None:
+            ratio = goal_controller.period / self.sample_time
+            if abs(ratio - round(ratio)) > 1e-9:
+                raise InvalidArgumentError("goal_controller", "a period that is a multiple of "
+                                           "sample_time", goal_controller.period)
+            self._posture_samples = round(ratio)
+        self.handover_distance = as_positive(handover_distance, "handover_distance")
+        self.projection_window = as_positive(projection_window, "projection_window")
+
+    def _sample_of(self, time: float) -> int:
+        # the first sample t_k >= time, the scenario's rule for events
+        return math.ceil(float(time) / self.sample_time - 1e-9)
+
+    # -- the controller contract ------------------------------------------------------------
+
+    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> ExecutorState:
+        posture = self._measurement(y0)
+        projection = self.plan.path.project(posture)
+        position = projection if self.execution == "path_based" else 0.0
+        return ExecutorState(self.plan, position, 0.0, "follow", 0, 0.0, 1, 0, projection,
+                             1.0, "", -1, None)
+
+    def output(self, state: ExecutorState, r: Any, y: Any) -> FloatArray:
+        return self._command(state, self._measurement(y))[0]
+
+    def update(self, state: ExecutorState, r: Any, y: Any, u_applied: Any) -> ExecutorState:
+        posture = self._measurement(y)
+        command, gamma = self._command(state, posture)
+        applied = self._input(u_applied)
+        ratio = 1.0
+        for c, a in zip(command, applied, strict=True):
+            if abs(c) > 1e-9:
+                ratio = min(ratio, max(0.0, min(1.0, a / c)))  # applied / commanded
+        sigma = gamma * ratio
+        return self._advance(state, posture, sigma)
+
+    def info(self, state: ExecutorState) -> dict[str, Any]:
+        plan = state.plan
+        point = plan.path.point(state.position)
+        return {"position": state.position, "speed": state.speed, "mode": state.mode,
+                "event": state.event, "saturation": state.saturation,
+                "projection": state.projection, "lead": state.position - state.projection,
+                "revision": plan.revision, "period": state.period,
+                "reference_x": float(point[0]), "reference_y": float(point[1])}
+
+    # -- pieces -----------------------------------------------------------------------------
+
+    def reference(self, state: ExecutorState) -> FloatArray:
+        """The motion controller's reference ``(x_r, y_r, theta_r, v_r, omega_r)``."""
+        path = state.plan.path
+        x, y = path.point(state.position)
+        return np.array([x, y, path.heading(state.position), state.speed, 0.0])
+
+    def _goal_error(self, plan: Plan, posture: FloatArray) -> FloatArray:
+        """Chained coordinates of the posture in the target frame (4.70)."""
+        gx, gy, gtheta = plan.target
+        c, s = math.cos(gtheta), math.sin(gtheta)
+        dx, dy = posture[0] - gx, posture[1] - gy
+        heading = wrap_angle(posture[2] - gtheta)
+        heading = min(max(heading, -1.4), 1.4)  # chained form needs |theta| < pi/2
+        return np.array([c * dx + s * dy, -s * dx + c * dy, math.tan(heading)])
+
+    def _body_command(self, state: ExecutorState, posture: FloatArray) -> FloatArray:
+        mode = state.mode
+        if mode in ("pause", "accomplished"):
+            return np.zeros(2)
+        if mode == "avoid" and self.avoidance is not None:
+            return as_vector(self.avoidance(state.sample * self.sample_time, posture),
+                             "avoidance(time, posture)", 2)
+        if mode == "posture" and self.goal_controller is not None:
+            ms = self.goal_controller
+            error = self._goal_error(state.plan, posture)
+            offset = (state.sample - state.posture_start) % self._posture_samples
+            sample = error if offset == 0 else state.posture_measurement
+            u = ms.inputs(sample, offset * self.sample_time)  # (4.72) open loop over a period
+            return velocity_from_chained(error, u)  # (4.71)
+        ref = self.reference(state)
+        return tracking_command(posture, ref[:3], float(ref[3]), float(ref[4]), self.gains)
+
+    def _command(self, state: ExecutorState, posture: FloatArray) -> tuple[FloatArray, float]:
+        body = self._body_command(state, posture)
+        gamma = 1.0
+        if self.scaling and self.polytope is not None and np.any(body != 0.0):
+            with np.errstate(over="ignore"):
+                gamma = min(1.0, self.polytope.largest_scaling(body))  # (4.45)
+            body = gamma * body  # (4.42) same direction, inside the polytope
+        return wheels_from_body(body, self.wheel_base), gamma  # (4.28)
+
+    def _advance(self, state: ExecutorState, posture: FloatArray, sigma: float) -> ExecutorState:
+        k1 = state.sample + 1  # the sample the new state is for
+        t = state.sample * self.sample_time
+        plan, mode, event = state.plan, state.mode, ""
+        position, speed, elapsed = state.position, state.speed, state.elapsed
+        period, since = state.period, state.since_update + 1
+        posture_start, measurement = state.posture_start, state.posture_measurement
+
+        if mode == "posture":
+            offset = (state.sample - posture_start) % self._posture_samples
+            if offset == 0:
+                measurement = self._goal_error(plan, posture)  # y(k) of the period (4.72)
+                criteria = plan.profile.criteria
+                if (math.hypot(measurement[0], measurement[1]) < criteria.goal_tolerance
+                        and abs(measurement[2]) < 0.05):
+                    mode, event = "accomplished", "accomplished"
+        projection = plan.path.project(posture, state.projection, self.projection_window)
+
+        # -- events ---------------------------------------------------------------------------
+        if k1 in self.rate_changes:
+            period, event = int(self.rate_changes[k1].period), "rate"
+        if k1 in self.replans and mode in ("follow", "pause", "avoid") and self.generator:
+            e = self.replans[k1]
+            plan = self.generator.replan(plan, plan.path.point(position), speed, e.waypoints,
+                                         e.final_heading)
+            position, elapsed, event = 0.0, 0.0, "replan"
+            projection = plan.path.project(posture, 0.0, self.projection_window)
+            if self.execution == "path_based":
+                position = projection
+        if mode in ("follow", "pause", "avoid"):
+            blocked = any(o.blocks(posture, t, self.sensor_range) for o in self.obstacles)
+            if mode == "follow" and blocked:
+                mode, event = ("avoid" if self.avoidance is not None else "pause"), "obstacle"
+                speed = 0.0
+            elif mode in ("pause", "avoid") and not blocked:
+                mode, event = "follow", "resume"
+                if self.execution != "time":  # continue at the robot's progress, same plan
+                    position = max(position, projection)
+        if (mode == "follow" and position >= plan.path.length - 1e-3
+                and math.hypot(*(posture[:2] - plan.target[:2])) <= self.handover_distance):
+            if self.goal_controller is not None:
+                mode, event, posture_start = "posture", "goal", k1
+            else:
+                mode, event = "accomplished", "accomplished"
+            speed = 0.0
+
+        # -- the path parameter, at the execution's update period ---------------------------
+        if since >= period:
+            dt = since * self.sample_time  # physical time since the last update
+            since = 0
+            if self.execution == "time":
+                elapsed += dt
+                if mode in ("follow", "pause", "avoid"):
+                    # the table runs on whatever the robot does (Fig 3.3)
+                    position = plan.nominal_position(elapsed)
+                    speed = plan.profile.speed(position) if mode == "follow" else 0.0
+            elif mode == "follow":
+                a = plan.profile.criteria.acceleration
+                if self.execution == "path_based":
+                    position = max(position, projection)  # Tarn et al.: the robot's progress
+                    limit = plan.profile.speed(position)
+                else:
+                    lead = position - projection
+                    half = 0.5 * self.maximum_lead
+                    phi = min(1.0, max(0.0, (self.maximum_lead - lead) / half))
+                    limit = plan.profile.speed(position) * phi
+                candidate = speed + a * dt if sigma >= 1.0 - 1e-9 else sigma * speed
+                speed = max(0.0, min(limit, candidate))
+                if self.execution == "path_velocity":
+                    position = min(plan.path.length, position + dt * speed)
+            elif mode == "avoid":
+                position = max(position, projection)
+        return ExecutorState(plan, float(position), float(speed), mode, k1, elapsed, period,
+                             since, projection, float(sigma), event, posture_start, measurement)
+
+    def with_plan(self, state: ExecutorState, plan: Plan) -> ExecutorState:
+        """Hand the executor a new plan from outside (the planner interrupting it), keeping the
+        path speed: the new plan should start at the current reference (see
+        :meth:`TrajectoryGenerator.replan`)."""
+        if not isinstance(plan, Plan):
+            raise ArgumentTypeError("plan", "a Plan", plan)
+        return replace(state, plan=plan, position=0.0, elapsed=0.0, event="replan")
