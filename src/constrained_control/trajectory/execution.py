@@ -187,6 +187,8 @@ class ExecutorState:
         The robot's projection onto the path at the last update [m].
     saturation : float
         ``sigma`` of the last sample.
+    lowest_saturation : float
+        Lowest ``sigma`` since the last revision of the path speed.
     event : str
         Event handled at the last update ("" for none).
     posture_start : int
@@ -205,6 +207,7 @@ class ExecutorState:
     since_update: int
     projection: float
     saturation: float
+    lowest_saturation: float
     event: str
     posture_start: int
     posture_measurement: Any
@@ -250,6 +253,9 @@ class TrajectoryExecutor(Controller):
         ``sample_time``. None: stop at the end of the path.
     handover_distance : float
         Distance to the target at which the executor hands over at the end of the path [m].
+    heading_tolerance : float
+        Heading error at which the mission counts as accomplished [rad] (the position
+        tolerance is the plan's ``goal_tolerance``).
     projection_window : float
         Arc-length window of the local projection [m].
 
@@ -288,6 +294,7 @@ class TrajectoryExecutor(Controller):
         rate_changes: Sequence[RateChange] = (),
         goal_controller: MorinSamsonController | None = None,
         handover_distance: float = 0.05,
+        heading_tolerance: float = 0.05,
         projection_window: float = 0.5,
     ) -> None:
         if not isinstance(plan, Plan):
@@ -318,6 +325,7 @@ class TrajectoryExecutor(Controller):
                                            "sample_time", goal_controller.period)
             self._posture_samples = round(ratio)
         self.handover_distance = as_positive(handover_distance, "handover_distance")
+        self.heading_tolerance = as_positive(heading_tolerance, "heading_tolerance")
         self.projection_window = as_positive(projection_window, "projection_window")
 
     def _sample_of(self, time: float) -> int:
@@ -330,8 +338,10 @@ class TrajectoryExecutor(Controller):
         posture = self._measurement(y0)
         projection = self.plan.path.project(posture)
         position = projection if self.execution == "path_based" else 0.0
-        return ExecutorState(self.plan, position, 0.0, "follow", 0, 0.0, 1, 0, projection,
-                             1.0, "", -1, None)
+        return ExecutorState(
+            plan=self.plan, position=position, speed=0.0, mode="follow", sample=0, elapsed=0.0,
+            period=1, since_update=0, projection=projection, saturation=1.0,
+            lowest_saturation=1.0, event="", posture_start=-1, posture_measurement=None)
 
     def output(self, state: ExecutorState, r: Any, y: Any) -> FloatArray:
         return self._command(state, self._measurement(y))[0]
@@ -373,6 +383,12 @@ class TrajectoryExecutor(Controller):
         heading = min(max(heading, -1.4), 1.4)  # chained form needs |theta| < pi/2
         return np.array([c * dx + s * dy, -s * dx + c * dy, math.tan(heading)])
 
+    def _at_target(self, plan: Plan, posture: FloatArray) -> bool:
+        """Mission accomplished: within the goal tolerance in position and heading."""
+        error = self._goal_error(plan, posture)
+        return bool(math.hypot(error[0], error[1]) < plan.profile.criteria.goal_tolerance
+                    and abs(error[2]) < self.heading_tolerance)
+
     def _body_command(self, state: ExecutorState, posture: FloatArray) -> FloatArray:
         mode = state.mode
         if mode in ("pause", "accomplished"):
@@ -411,9 +427,7 @@ class TrajectoryExecutor(Controller):
             offset = (state.sample - posture_start) % self._posture_samples
             if offset == 0:
                 measurement = self._goal_error(plan, posture)  # y(k) of the period (4.72)
-                criteria = plan.profile.criteria
-                if (math.hypot(measurement[0], measurement[1]) < criteria.goal_tolerance
-                        and abs(measurement[2]) < 0.05):
+                if self._at_target(plan, posture):
                     mode, event = "accomplished", "accomplished"
         projection = plan.path.project(posture, state.projection, self.projection_window)
 
@@ -422,8 +436,7 @@ class TrajectoryExecutor(Controller):
             period, event = int(self.rate_changes[k1].period), "rate"
         if k1 in self.replans and mode in ("follow", "pause", "avoid") and self.generator:
             e = self.replans[k1]
-            plan = self.generator.replan(plan, plan.path.point(position), speed, e.waypoints,
-                                         e.final_heading)
+            plan = self.generator.replan(plan, position, speed, e.waypoints, e.final_heading)
             position, elapsed, event = 0.0, 0.0, "replan"
             projection = plan.path.project(posture, 0.0, self.projection_window)
             if self.execution == "path_based":
@@ -439,40 +452,49 @@ class TrajectoryExecutor(Controller):
                     position = max(position, projection)
         if (mode == "follow" and position >= plan.path.length - 1e-3
                 and math.hypot(*(posture[:2] - plan.target[:2])) <= self.handover_distance):
-            if self.goal_controller is not None:
+            if self.goal_controller is not None and not self._at_target(plan, posture):
                 mode, event, posture_start = "posture", "goal", k1
             else:
                 mode, event = "accomplished", "accomplished"
             speed = 0.0
 
-        # -- the path parameter, at the execution's update period ---------------------------
-        if since >= period:
-            dt = since * self.sample_time  # physical time since the last update
-            since = 0
-            if self.execution == "time":
-                elapsed += dt
-                if mode in ("follow", "pause", "avoid"):
-                    # the table runs on whatever the robot does (Fig 3.3)
-                    position = plan.nominal_position(elapsed)
-                    speed = plan.profile.speed(position) if mode == "follow" else 0.0
-            elif mode == "follow":
+        # -- the path parameter -------------------------------------------------------------
+        # The reference is propagated at the controller rate; the execution revises the path
+        # speed at its own update period, from the lowest saturation ratio since the last
+        # revision. The speed is in physical units, so a change of period leaves it unchanged.
+        dt = self.sample_time
+        elapsed += dt
+        lowest = min(state.lowest_saturation, sigma)
+        if self.execution == "time":
+            if mode in ("follow", "pause", "avoid"):
+                # the table runs on whatever the robot does (Fig 3.3)
+                position = plan.nominal_position(elapsed)
+                speed = plan.profile.speed(position) if mode == "follow" else 0.0
+        elif mode == "follow":
+            if since >= period:
+                interval = since * dt  # physical time since the last revision
                 a = plan.profile.criteria.acceleration
                 if self.execution == "path_based":
                     position = max(position, projection)  # Tarn et al.: the robot's progress
                     limit = plan.profile.speed(position)
                 else:
-                    lead = position - projection
+                    lead = position - projection  # measurement feedback of Fig 3.2
                     half = 0.5 * self.maximum_lead
                     phi = min(1.0, max(0.0, (self.maximum_lead - lead) / half))
                     limit = plan.profile.speed(position) * phi
-                candidate = speed + a * dt if sigma >= 1.0 - 1e-9 else sigma * speed
+                # saturation feedback of Fig 3.2: slow down while saturated, else accelerate
+                candidate = speed + a * interval if lowest >= 1.0 - 1e-9 else lowest * speed
                 speed = max(0.0, min(limit, candidate))
-                if self.execution == "path_velocity":
-                    position = min(plan.path.length, position + dt * speed)
-            elif mode == "avoid":
-                position = max(position, projection)
-        return ExecutorState(plan, float(position), float(speed), mode, k1, elapsed, period,
-                             since, projection, float(sigma), event, posture_start, measurement)
+            position = min(plan.path.length, position + dt * speed)
+        elif mode == "avoid":
+            position = max(position, projection)
+        if since >= period:
+            since, lowest = 0, 1.0
+        return ExecutorState(
+            plan=plan, position=float(position), speed=float(speed), mode=mode, sample=k1,
+            elapsed=elapsed, period=period, since_update=since, projection=projection,
+            saturation=float(sigma), lowest_saturation=float(lowest), event=event,
+            posture_start=posture_start, posture_measurement=measurement)
 
     def with_plan(self, state: ExecutorState, plan: Plan) -> ExecutorState:
         """Hand the executor a new plan from outside (the planner interrupting it), keeping the

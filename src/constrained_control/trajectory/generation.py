@@ -332,9 +332,9 @@ class TrajectoryGenerator:
     --------
     >>> gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.2))
     >>> old = gen.plan([[0, 0], [2, 0]])
-    >>> new = gen.replan(old, [0.5, 0.0], 0.2, [[1, 1]])
-    >>> new.revision, new.path.waypoints[0].tolist(), new.profile.start_speed
-    (1, [0.5, 0.0], 0.2)
+    >>> new = gen.replan(old, 0.5, 0.2, [[1, 1]])   # at s = 0.5 m, 0.2 m/s
+    >>> new.revision, new.path.waypoints[:2].round(4).tolist(), new.profile.start_speed
+    (1, [[0.5, 0.0], [0.5938, 0.0]], 0.2)
     """
 
     def __init__(self, criteria: TaskCriteria, constraints: Polytope | None = None) -> None:
@@ -365,20 +365,23 @@ class TrajectoryGenerator:
         target = np.array([*path.waypoints[-1], heading])
         return Plan(path, profile, target, self.constraints, int(revision))
 
-    def replan(self, old: Plan, reference_position: Any, path_speed: float, waypoints: Any,
+    def replan(self, old: Plan, position: float, path_speed: float, waypoints: Any,
                final_heading: float | None = None) -> Plan:
-        """A new plan that starts where the old reference is, at its current speed.
+        """A new plan that starts where the old reference is, at its current speed and heading.
 
-        The new path begins at ``reference_position`` (the executor's current reference point)
-        and its profile at ``path_speed``, so the executor can switch from the old plan to the
-        new one without stopping the robot (bumpless transfer between trajectories, 3.3.1).
+        The new path begins at the old reference point ``old.path.point(position)`` and runs
+        straight on in the old direction for the braking distance from ``path_speed`` down to
+        the corner speed, ``(v^2 - v_c^2) / (2 a)``, before it turns to the new waypoints; the
+        profile starts at ``path_speed``. The executor can therefore switch from the old plan
+        to the new one without stopping the robot and without a jump in the reference position,
+        heading or speed (bumpless transfer between trajectories, 3.3.1).
 
         Parameters
         ----------
         old : Plan
             The plan being executed.
-        reference_position : array_like, shape (2,)
-            Current reference point [m].
+        position : float
+            The executor's current path parameter on ``old`` [m].
         path_speed : float
             Current path speed ``ds/dt`` [m/s].
         waypoints : array_like, shape (M, 2)
@@ -386,7 +389,13 @@ class TrajectoryGenerator:
         final_heading : float, optional
             Heading at the new target.
         """
-        start = as_vector(reference_position, "reference_position", 2)
+        start = old.path.point(position)
+        heading = old.path.heading(min(float(position), old.path.length))
         rest = as_matrix(waypoints, "waypoints", None, 2)
-        return self.plan(np.vstack([start, rest]), final_heading, max(float(path_speed), 0.0),
-                         old.revision + 1)
+        speed = max(float(path_speed), 0.0)
+        c = self.criteria
+        lead_in = max(speed**2 - c.corner_speed**2, 0.0) / (2.0 * c.acceleration)
+        points = [start]
+        if lead_in > 1e-6:
+            points.append(start + lead_in * np.array([math.cos(heading), math.sin(heading)]))
+        return self.plan(np.vstack([*points, rest]), final_heading, speed, old.revision + 1)
