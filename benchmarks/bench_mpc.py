@@ -18,9 +18,12 @@ step are recorded and replayed, in the same process, to
 Every peer's first move is compared with ours (max abs difference printed), so all solve the
 same problem. Metrics: median and 99th-percentile step time, and the mean over the steps with
 an active constraint. Also: how our per-step median grows with N2 = 25, 50, 100, 200 with the
-DAQP and the OSQP backends.
+DAQP backend and the OSQP backend on the condensed and on the sparse QP.
 
-Run: python benchmarks/bench_mpc.py [--json out.json] [--quick]
+Each contestant is run ``--repeat`` times (default 3) and the per-step minimum is kept, so
+that preemption spikes of the shared machine do not dominate the percentiles.
+
+Run: python benchmarks/bench_mpc.py [--json out.json] [--quick] [--repeat 3]
 (``--quick``: 150 s of the experiment and fewer do-mpc steps.)
 """
 
@@ -252,11 +255,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", default=None, help="write the results here")
     parser.add_argument("--quick", action="store_true", help="short run")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per contestant")
     args = parser.parse_args()
+    repeat = max(1, args.repeat)
 
-    ours = run_ours(args.quick)
+    runs = [run_ours(args.quick) for _ in range(repeat)]
+    ours = runs[0]
+    ours_times = np.min([run.times for run in runs], axis=0)
     active = [rec["active"] for rec in ours.records]
-    results: dict[str, dict[str, float]] = {"ours": stats(ours.times, active)}
+    results: dict[str, dict[str, float]] = {"ours": stats(ours_times, active)}
     agreement: dict[str, float] = {}
     peers = {
         "daqp (raw)": bench_raw_daqp,
@@ -264,15 +271,15 @@ def main() -> None:
         "cvxpy+osqp": bench_cvxpy,
     }
     for name, bench in peers.items():
-        times, worst = bench(ours)
-        results[name] = stats(times, active)
-        agreement[name] = worst
-    times, worst, dm_active = bench_do_mpc(ours, 30 if args.quick else 150)
-    results["do-mpc"] = stats(times, dm_active)
-    agreement["do-mpc"] = worst
+        trials = [bench(ours) for _ in range(repeat)]
+        results[name] = stats(np.min([t for t, _ in trials], axis=0), active)
+        agreement[name] = max(w for _, w in trials)
+    trials_dm = [bench_do_mpc(ours, 30 if args.quick else 150) for _ in range(repeat)]
+    results["do-mpc"] = stats(np.min([t[0] for t in trials_dm], axis=0), trials_dm[0][2])
+    agreement["do-mpc"] = max(t[1] for t in trials_dm)
 
     case = (f"double tank 2.6.3, N2=50, Nu=49, magnitude+rate, {len(ours.times)} steps "
-            f"({sum(active)} with active constraints)")
+            f"({sum(active)} with active constraints), per-step min of {repeat} runs")
     entries = []
     for metric, label in (("median", "median step time (s)"), ("p99", "p99 step time (s)"),
                           ("mean_active", "mean step time over active-constraint steps (s)")):
@@ -287,17 +294,22 @@ def main() -> None:
                     + ", ".join(f"{k} {v:.1e}" for k, v in agreement.items())
                     + "; do-mpc on a subsample of the steps",
         })
-    scaling: dict[str, dict[int, float]] = {"daqp": {}, "osqp": {}}
+    scaling: dict[str, dict[int, float]] = {"daqp": {}, "osqp": {}, "osqp-sparse": {}}
     for horizon in (25, 50, 100, 200):
-        for solver in ("daqp", "osqp"):
-            run = run_ours(True, solver, horizon)
-            scaling[solver][horizon] = float(np.median(run.times))
+        for solver in scaling:
+            times = np.min([run_ours(True, solver, horizon).times for _ in range(repeat)], axis=0)
+            scaling[solver][horizon] = float(np.median(times))
         entries.append({
             "name": "mpc step vs horizon", "case": f"N2={horizon}, Nu=N2-1, first 150 s",
             "metric": "median step time (s)", "ours": scaling["daqp"][horizon],
-            "peers": {"ours with osqp": scaling["osqp"][horizon]},
-            "ratio_to": {"ours with osqp": scaling["osqp"][horizon] / scaling["daqp"][horizon]},
-            "note": "ours = DAQP backend (dense, warm-started); peer = our OSQP backend",
+            "peers": {"ours with osqp (condensed)": scaling["osqp"][horizon],
+                      "ours with osqp (sparse)": scaling["osqp-sparse"][horizon]},
+            "ratio_to": {"ours with osqp (condensed)": scaling["osqp"][horizon]
+                         / scaling["daqp"][horizon],
+                         "ours with osqp (sparse)": scaling["osqp-sparse"][horizon]
+                         / scaling["daqp"][horizon]},
+            "note": "ours = DAQP backend (condensed, warm-started); peers = our OSQP backend on "
+                    "the condensed QP and on the sparse QP (states as variables)",
         })
     print(f"{'':24s}{'median':>12s}{'p99':>12s}{'mean active':>14s}")
     for name, values in results.items():

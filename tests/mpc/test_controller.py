@@ -227,3 +227,13 @@ def test_conformance_battery():
                      bumpless=False)
     check_controller(lambda: PredictiveController(_problem(preview=True)), np.ones((31, 1)),
                      [0.2], [0.1], bumpless=False)
+
+
+def test_sparse_osqp_backend_gives_the_daqp_loop():
+    plant = LinearPlant.from_system(TANK)
+    problem = _problem(constraints=[OutputLimits(upper=1.1)])
+    a = simulate(plant, PredictiveController(problem, solver="daqp"), VALVE, _scenario(100.0))
+    b = simulate(plant, PredictiveController(problem, solver="osqp-sparse"), VALVE,
+                 _scenario(100.0))
+    np.testing.assert_allclose(a.u_applied, b.u_applied, atol=1e-6)
+    assert set(np.asarray(b.info["solver"])) == {"osqp-sparse"}

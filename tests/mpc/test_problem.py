@@ -191,3 +191,29 @@ def test_problem_validation():
         MPCProblem(StateSpace([[-1.0]], [[1.0]], [[1.0]]), 3)
     with pytest.raises(InvalidArgumentError, match="overshoot"):
         ReferenceShaping(overshoot=0.5)
+
+
+@pytest.mark.parametrize("delta_input", [True, False])
+def test_sparse_form_has_the_condensed_solution(random_cases, delta_input):
+    sys, cases = random_cases
+    problem = MPCProblem(
+        sys, _N2, _NU, _N1, output_weight=1.0, move_weight=0.3, input_weight=0.05,
+        integral=True, integral_weight=0.02, delta_input=delta_input, actuator=_ACTUATOR,
+        constraints=[OutputLimits(lower=-1.5, upper=1.5)], preview=True,
+    )
+    sparse = problem.sparse_qp
+    assert sparse.n_predicted_states == _N2 * problem.augmented.n_states
+    solver = OsqpSolver(sparse)
+    worst = 0.0
+    for x0, z0, u_prev, refs, u_ref in cases:
+        p = problem.parameters(x0, z0, u_prev, refs)
+        solution = solver.solve(*sparse.vectors(p))
+        assert solution.status == "optimal"
+        worst = max(worst, float(np.max(np.abs(problem.predicted_inputs(solution.x, p) - u_ref))))
+        # the predicted states of the sparse solution are the condensed predictions
+        states = solution.x[sparse.n_moves - sparse.n_predicted_states : sparse.n_moves]
+        condensed = problem.prediction.states(p[: problem.augmented.n_states],
+                                              solution.x[: problem.qp.n_moves],
+                                              refs[:_N2])
+        np.testing.assert_allclose(states.reshape(_N2, -1), condensed, atol=1e-6)
+    assert worst < 1e-6

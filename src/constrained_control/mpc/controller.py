@@ -194,10 +194,15 @@ class PredictiveController(Controller):
                 V = np.eye(p) * measurement_noise
             self.observer_gain = _kalman_gain(self._A, self._C, as_matrix(W, "process_noise", n, n),
                                               as_matrix(V, "measurement_noise", p, p))
-        self._solver: QPSolver = make_solver(solver, problem.qp)
-        self.solver_name = self._solver.name
+        sparse = isinstance(solver, str) and solver == "osqp-sparse"
+        self._qp: DenseQP = problem.sparse_qp if sparse else problem.qp
+        self._soft_qp: DenseQP | None = (
+            problem.softened_sparse_qp if sparse else problem.softened_qp
+        )
+        self._solver: QPSolver = make_solver(solver, self._qp)
+        self.solver_name = solver if sparse else self._solver.name
         self._softened_solver: QPSolver | None = (
-            make_solver(solver, problem.softened_qp) if problem.softened_qp is not None else None
+            make_solver(solver, self._soft_qp) if self._soft_qp is not None else None
         )
         self._memo: tuple[Any, FloatArray, FloatArray, _Decision] | None = None
         self._y_shape = (self.measurement_size,)
@@ -265,8 +270,8 @@ class PredictiveController(Controller):
             z = state.z + r_now - measured  # z(k+1) = z(k) + r(k) - y(k)
         plan, warm = state.plan, state.warm
         if decision.moves is not None:
-            plan = self.problem.shift_moves(decision.moves)
-            qp = self.problem.qp if decision.qp_name == "hard" else self.problem.softened_qp
+            qp = self._qp if decision.qp_name == "hard" else self._soft_qp
+            plan = self.problem.shift_solution(qp or self._qp, decision.moves)
             if decision.solution is not None and decision.solution.success and qp is not None:
                 warm = _shift_warm(qp, decision.solution, plan)
             else:
@@ -300,7 +305,7 @@ class PredictiveController(Controller):
                                      rows + np.flatnonzero(solution.active_bounds)])
             report["active_set"] = active
             report["n_active"] = int(active.size)
-            qp = self.problem.qp if state.warm_qp == "hard" else self.problem.softened_qp
+            qp = self._qp if state.warm_qp == "hard" else self._soft_qp
             if qp is not None and qp.n_slack:
                 report["max_slack"] = float(np.max(solution.x[qp.n_moves :]))
         if state.command is not None:
@@ -361,12 +366,13 @@ class PredictiveController(Controller):
         problem = self.problem
         p = self._parameters(x_filtered, state.z, state.u_prev, refs)
         warm_hard = state.warm if state.warm_qp == "hard" else None
-        solution = self._solve(self._solver, problem.qp, p, warm_hard, state.plan)
+        solution = self._solve(self._solver, self._qp, p, warm_hard, state.plan)
         qp_name = "hard"
-        if (solution.status == "infeasible" and self._softened_solver is not None
-                and problem.softened_qp is not None):
+        if (not solution.success and self._softened_solver is not None
+                and self._soft_qp is not None):
+            # infeasible (or not solved: ADMM may not certify infeasibility within its cap)
             warm_soft = state.warm if state.warm_qp == "softened" else None
-            soft = self._solve(self._softened_solver, problem.softened_qp, p, warm_soft, None)
+            soft = self._solve(self._softened_solver, self._soft_qp, p, warm_soft, None)
             base["softened"] = True
             solution, qp_name = soft, "softened"
         base["status"] = solution.status

@@ -106,9 +106,12 @@ class DenseQP:
         For warm starts: the index (row or variable) that held the same constraint one stage
         later at the previous sample, or ``-1``.
     n_moves, n_slack : int
-        Sizes of the two parts of ``V``.
+        Sizes of the two parts of ``V`` (in the sparse form ``n_moves`` counts the moves and
+        the predicted states).
     soft : bool
         Whether some rows are softened.
+    n_predicted_states : int
+        ``N2 * n_states`` in the sparse form (states are variables after the moves), else 0.
     """
 
     H: FloatArray
@@ -127,6 +130,7 @@ class DenseQP:
     n_moves: int
     n_slack: int
     soft: bool
+    n_predicted_states: int = 0
 
     @property
     def n_variables(self) -> int:
@@ -269,6 +273,8 @@ class MPCProblem:
                 )
         self.constraints = ((InputLimits(actuator),) if actuator is not None else ()) + extra
         self.maps = self._maps()
+        self._sparse: DenseQP | None = None
+        self._softened_sparse: DenseQP | None = None
         self.qp: DenseQP = self._build(soften_outputs=False)
         has_output = any(isinstance(c, OutputLimits | ReferenceShaping) for c in extra)
         self.has_output_constraints = has_output
@@ -405,12 +411,13 @@ class MPCProblem:
             reference_K=reference_K, current_reference_K=current_reference_K,
         )
 
-    def _cost_terms(self) -> list[tuple[Any, Any, Any]]:
+    def _cost_terms(self, maps: HorizonMaps, full_state: tuple[Any, Any]
+                    ) -> list[tuple[Any, Any, Any]]:
         """``(L, M, W)``: each term is ``|L V + M p|^2_W`` stacked over the horizon."""
-        aug, maps = self.augmented, self.maps
+        aug = self.augmented
         na, p_out, n = aug.n_states, aug.n_outputs, aug.n_plant
         N2, N1 = self.horizon, self.first
-        full_A, full_K = self._full_state
+        full_A, full_K = full_state
         costed = np.arange(N1 - 1, N2)  # j = N1..N2
         count = costed.size
         terms = []
@@ -432,33 +439,39 @@ class MPCProblem:
             terms.append((maps.input_A, maps.input_K, np.kron(np.eye(moves), self.input_weight)))
         return terms
 
-    def _rows(self, soften_outputs: bool) -> list[Rows]:
+    def _rows(self, soften_outputs: bool, maps: HorizonMaps) -> list[Rows]:
         rows: list[Rows] = []
         for constraint in self.constraints:
-            for block in constraint.rows(self.maps):
+            for block in constraint.rows(maps):
                 if soften_outputs and block.kind == "output" and block.soft is None:
                     block = Rows(block.name, block.A, block.K, block.lower, block.upper,
                                  block.stage, block.channel, SoftPenalty(), block.kind)
                 rows.append(block)
         return rows
 
-    def _build(self, soften_outputs: bool) -> DenseQP:
-        nv, npar = self.maps.n_moves, self.n_parameters
+    def _build(self, soften_outputs: bool, sparse: bool = False) -> DenseQP:
+        if sparse:
+            maps, full_state, dynamics = self._sparse_maps()
+        else:
+            maps, full_state, dynamics = self.maps, self._full_state, None
+        nv, npar = maps.n_moves, self.n_parameters
         H = np.zeros((nv, nv))
         Fp = np.zeros((nv, npar))
         Cp = np.zeros((npar, npar))
-        for L, M, W in self._cost_terms():
+        for L, M, W in self._cost_terms(maps, full_state):
             # J = |L V + M p|^2_W = V' L'WL V + 2 p' M'WL V + p' M'WM p       (2.120)-(2.121)
             WL = W @ L
             H += 2.0 * L.T @ WL
             Fp += 2.0 * WL.T @ M
             Cp += M.T @ W @ M
         H = 0.5 * (H + H.T)
-        if np.min(np.linalg.eigvalsh(H)) <= 1e-12 * max(1.0, np.max(np.abs(H))):
+        if not sparse and np.min(np.linalg.eigvalsh(H)) <= 1e-12 * max(1.0, np.max(np.abs(H))):
             raise InvalidArgumentError(
                 "move_weight/output_weight", "weights that make the QP Hessian positive definite"
             )
-        blocks = self._rows(soften_outputs)
+        blocks = self._rows(soften_outputs, maps)
+        if dynamics is not None:
+            blocks.append(dynamics)
         # Slack variables: one per (soft block, channel).
         slack_index: dict[tuple[int, int], int] = {}
         slack_penalty: list[SoftPenalty] = []
@@ -533,13 +546,94 @@ class MPCProblem:
         arrays = (Hx, f_constant, Fpx, Cp, A, K, var_lower, var_upper)
         for value in arrays:
             value.setflags(write=False)
+        if sparse:
+            import scipy.sparse
+
+            # sparse products on the sample path: f = f0 + Fp p, b = b0 - K p
+            Fpx, K = scipy.sparse.csr_matrix(Fpx), scipy.sparse.csr_matrix(K)
         return DenseQP(
             H=Hx, f_constant=f_constant, f_parameter=Fpx, cost_parameter=Cp, A=A, K=K,
             lower=np.array(lo_rows, dtype=float), upper=np.array(hi_rows, dtype=float),
             variable_lower=var_lower, variable_upper=var_upper,
             row_kind=np.array(kinds, dtype=object), row_shift=row_shift,
             variable_shift=variable_shift, n_moves=nv, n_slack=ns, soft=ns > 0,
+            n_predicted_states=(self.horizon * self.augmented.n_states) if sparse else 0,
         )
+
+    def _sparse_maps(self) -> tuple[HorizonMaps, tuple[Any, Any], Rows]:
+        """Maps of the sparse form: decision ``[V; xa(k+1); ...; xa(k+N2)]``, dynamics as rows."""
+        aug, dense = self.augmented, self.maps
+        na, m, p_out, n = aug.n_states, aug.n_inputs, aug.n_outputs, aug.n_plant
+        N2, Nu, npar = self.horizon, self.control_horizon, self.n_parameters
+        nv = dense.n_moves
+        nw = nv + N2 * na
+        i_r = na + m
+
+        def pad(matrix: Any) -> Any:
+            return np.hstack([matrix, np.zeros((matrix.shape[0], N2 * na))])
+
+        full_A = np.hstack([np.zeros((N2 * na, nv)), np.eye(N2 * na)])
+        full_K = np.zeros((N2 * na, npar))
+        plant_rows = (np.arange(N2)[:, None] * na + np.arange(n)[None, :]).ravel()
+        maps = HorizonMaps(
+            n_moves=nw, n_parameters=npar, n_inputs=m, n_outputs=p_out, n_plant=n,
+            horizon=N2, control_horizon=Nu, sample_time=self.sample_time,
+            input_A=pad(dense.input_A), input_K=dense.input_K,
+            rate_A=pad(dense.rate_A), rate_K=dense.rate_K,
+            state_A=full_A[plant_rows], state_K=full_K[plant_rows],
+            output_matrix=dense.output_matrix, reference_K=dense.reference_K,
+            current_reference_K=dense.current_reference_K,
+        )
+        # x(k+j) - A x(k+j-1) - B v(k+j-1) - E r(k+j-1) = 0, x(k) = xa (a parameter)
+        A_rows = np.zeros((N2 * na, nw))
+        K_rows = np.zeros((N2 * na, npar))
+        for j in range(N2):
+            rows = slice(j * na, (j + 1) * na)
+            A_rows[rows, nv + j * na : nv + (j + 1) * na] = np.eye(na)
+            if j == 0:
+                K_rows[rows, :na] = -aug.A
+            else:
+                A_rows[rows, nv + (j - 1) * na : nv + j * na] = -aug.A
+            move = min(j, Nu)
+            if not (aug.delta_input and j > Nu):  # Delta-u form: zero moves after Nu (2.88)
+                A_rows[rows, move * m : (move + 1) * m] = -aug.B
+            K_rows[rows, i_r + j * p_out : i_r + (j + 1) * p_out] = -aug.E
+        stage, channel = np.repeat(np.arange(N2), na), np.tile(np.arange(na), N2)
+        zero = np.zeros(N2 * na)
+        dynamics = Rows("dynamics", A_rows, K_rows, zero, zero, stage, channel, None, "dynamics")
+        return maps, (full_A, full_K), dynamics
+
+    @property
+    def sparse_qp(self) -> DenseQP:
+        """The sparse (non-condensed) QP: predicted states are variables, dynamics are rows.
+
+        Its decision vector is ``[V; xa(k+1); ...; xa(k+N2); slacks]``; for OSQP on long
+        horizons (``PredictiveController(problem, solver="osqp-sparse")``).
+        """
+        if self._sparse is None:
+            self._sparse = self._build(soften_outputs=False, sparse=True)
+        return self._sparse
+
+    @property
+    def softened_sparse_qp(self) -> DenseQP | None:
+        """The sparse QP with every output constraint softened (None without output rows)."""
+        if self.softened_qp is None:
+            return None
+        if self._softened_sparse is None:
+            self._softened_sparse = self._build(soften_outputs=True, sparse=True)
+        return self._softened_sparse
+
+    def shift_solution(self, qp: DenseQP, solution: Any) -> FloatArray:
+        """A solution of ``qp`` (condensed or sparse) shifted one sample (warm start, fallback)."""
+        w = np.asarray(solution, float)
+        nv = self.qp.n_moves
+        moves = self.shift_moves(np.concatenate([w[:nv], w[qp.n_moves :]]))
+        if not qp.n_predicted_states:
+            return moves
+        na = self.augmented.n_states
+        states = w[nv : nv + qp.n_predicted_states]
+        shifted_states = np.concatenate([states[na:], states[-na:]])
+        return np.concatenate([moves[:nv], shifted_states, moves[nv:]])
 
     def __repr__(self) -> str:
         return (

@@ -257,21 +257,28 @@ class OsqpSolver(QPSolver):
         import scipy.sparse as sparse
 
         H = np.asarray(qp.H, float)
-        A = np.asarray(qp.A, float).reshape(-1, H.shape[0])
+        A = sparse.csc_matrix(qp.A, shape=(np.shape(qp.A)[0], H.shape[0]))
         self.n, self.m = H.shape[0], A.shape[0]
         vlo = np.asarray(qp.variable_lower, float)
         vhi = np.asarray(qp.variable_upper, float)
         self._bounded = np.flatnonzero(np.isfinite(vlo) | np.isfinite(vhi))
         identity = sparse.eye(self.n, format="csc")[self._bounded]
-        rows = sparse.vstack([identity, sparse.csc_matrix(A)])
+        rows = sparse.vstack([identity, A])
         self._vlo = vlo[self._bounded]
         self._vhi = vhi[self._bounded]
+        self._rows = int(rows.shape[0])
         self.warm_start = bool(warm_start)
         self._solver = osqp.OSQP()
-        lower = np.concatenate([self._vlo, np.full(self.m, -np.inf)])
-        upper = np.concatenate([self._vhi, np.full(self.m, np.inf)])
+        # set up with the rows' constant bounds when known: OSQP picks a larger step for the
+        # equality rows (the dynamics of the sparse form) from the bounds it sees at setup
+        row_lower = np.asarray(getattr(qp, "lower", np.full(self.m, -np.inf)), float)
+        row_upper = np.asarray(getattr(qp, "upper", np.full(self.m, np.inf)), float)
+        lower = np.concatenate([self._vlo, row_lower])
+        upper = np.concatenate([self._vhi, row_upper])
         self._solver.setup(
-            sparse.triu(sparse.csc_matrix(H), format="csc"), np.zeros(self.n),
+            # a representative q (the constant part: slack penalties) fixes OSQP's cost scaling
+            sparse.triu(sparse.csc_matrix(H), format="csc"),
+            np.asarray(getattr(qp, "f_constant", np.zeros(self.n)), float),
             sparse.csc_matrix(rows), lower, upper, verbose=False, eps_abs=tolerance,
             eps_rel=tolerance, polishing=True, max_iter=int(iteration_limit),
             warm_starting=True,
@@ -289,11 +296,17 @@ class OsqpSolver(QPSolver):
             if self.warm_start and warm is not None and warm.x is not None:
                 self._solver.warm_start(x=np.asarray(warm.x, float))
             result = self._solver.solve(raise_error=False)
+            if str(result.info.status) != "solved":
+                # a stale internal iterate (OSQP keeps the last one) can stall ADMM: go cold
+                self._solver.warm_start(x=np.zeros(self.n), y=np.zeros(self._rows))
+                result = self._solver.solve(raise_error=False)
         except Exception as exc:
             return _failed(self.n, self.m, self.name, exc)
-        value = int(result.info.status_val)
-        status = {1: "optimal", 2: "inaccurate", -2: "iteration_limit", -3: "infeasible",
-                  3: "infeasible"}.get(value, f"failed: OSQP {result.info.status}")
+        text = str(result.info.status)
+        status = {"solved": "optimal", "solved inaccurate": "inaccurate",
+                  "maximum iterations reached": "iteration_limit",
+                  "primal infeasible": "infeasible",
+                  "primal infeasible inaccurate": "infeasible"}.get(text, f"failed: OSQP {text}")
         x = np.asarray(result.x, float) if result.x is not None else np.full(self.n, np.nan)
         size = len(self._vlo) + self.m
         y = np.asarray(result.y, float) if result.y is not None else np.zeros(size)
@@ -307,11 +320,24 @@ class OsqpSolver(QPSolver):
 
 SolverFactory = Callable[[Any], QPSolver]
 
-_BACKENDS: dict[str, SolverFactory] = {"daqp": DaqpSolver, "osqp": OsqpSolver}
+def _sparse_osqp(qp: Any) -> QPSolver:
+    # ADMM on the sparse form stalls near 1e-9; 1e-7 plus polishing is as accurate
+    return OsqpSolver(qp, tolerance=1e-7)
+
+
+_BACKENDS: dict[str, SolverFactory] = {
+    "daqp": DaqpSolver,
+    "osqp": OsqpSolver,
+    "osqp-sparse": _sparse_osqp,  # given the sparse QP by the controller
+}
 
 
 def make_solver(solver: Any, qp: Any) -> QPSolver:
-    """Build the backend ``solver`` (``"daqp"``, ``"osqp"``, or a factory ``qp -> QPSolver``).
+    """Build the backend ``solver`` (``"daqp"``, ``"osqp"``, ``"osqp-sparse"`` or a factory).
+
+    ``"osqp-sparse"`` is OSQP, meant for the sparse form of the QP
+    (:attr:`~constrained_control.mpc.problem.MPCProblem.sparse_qp`), which
+    :class:`~constrained_control.mpc.controller.PredictiveController` passes it.
 
     Examples
     --------
