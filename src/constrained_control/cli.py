@@ -11,11 +11,21 @@ Commands
 ``constrained-control bench [NAME ...] [--json FILE] [--benchmarks DIR]``
     Run the benchmark scripts ``benchmarks/bench_<name>.py`` of a source checkout and merge
     their results into ``{"benchmarks": [...]}``.
+``constrained-control run SCENARIO.toml [--out DIR]``
+    Simulate a user's loop (scenario file, ``docs/scenarios.md``) beside its unconstrained
+    twin; write the trajectory (CSV, Parquet), the figure and the metrics JSON.
+``constrained-control awbt SCENARIO.toml [--search] [--out DIR]``
+    The anti-windup design assistant on the scenario's plant and experiment: rank the
+    choices of ``M`` by the normed index of Tables 2.6-2.9 (CSV and JSON).
+``constrained-control sweep SWEEP.toml [--scheduler ADDRESS] [--out DIR]``
+    Parameter grids and Monte Carlo runs of a scenario on Dask, resumable
+    (``docs/sweeps.md``).
 
 Exit codes: 0 success (``reproduce``: every study ran and every check holds; ``bench``: every
-benchmark ran); 1 a study or benchmark failed, or a check does not hold; 2 bad input (unknown
-name, unusable ``--out``, bad option), reported in one line without a traceback; 130 when
-interrupted.
+benchmark ran; ``run``: the applied input respects the limits; ``sweep``: every task has a
+result); 1 a study, benchmark or sweep task failed, or a check does not hold; 2 bad input
+(unknown name, unusable ``--out``, bad option, a scenario or sweep file with an error: file,
+key and what was expected), reported in one line without a traceback; 130 when interrupted.
 
 Examples
 --------
@@ -28,6 +38,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -332,6 +343,231 @@ def list_studies() -> None:
         table.add_row(f"[bold]{escape(name)}[/]\n{escape(info.title)}", escape(info.section),
                       count, "[green]ready[/]" if ready else "[yellow]not written yet[/]")
     Console().print(table)
+
+
+# -- a user's own loop: run, awbt, sweep ----------------------------------------------------------
+def _load_loop(path: Path) -> Any:
+    from constrained_control.config import ConfigError, load_scenario
+
+    try:
+        return load_scenario(path)
+    except ConfigError as error:
+        raise UsageError(str(error)) from None
+
+
+def _out_folder(out: Path | None, scenario: Path, suffix: str) -> Path:
+    folder = out if out is not None else Path(f"{scenario.stem}-{suffix}")
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"--out: expected a folder, got the file '{folder}'")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"--out: expected a writable folder, got '{folder}' "
+                         f"({error.strerror})") from None
+    return folder
+
+
+def _value(value: Any) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float) and math.isnan(value):
+        return ""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return escape(str(value))
+
+
+@app.command("run")
+def run_scenario(
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO.toml", show_default=False,
+                                             help="The scenario file (docs/scenarios.md).")],
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", metavar="DIR", show_default=False,
+                     help="Output folder (default: SCENARIO-run next to the current folder)."),
+    ] = None,
+) -> None:
+    """Simulate a scenario file's loop with its limits and without (the twin); write
+    trajectory.csv, trajectory.parquet, figure.png and metrics.json to DIR.
+
+    Exit codes: 0 done; 1 the applied input violated a limit; 2 a bad scenario file.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from constrained_control.config import run_loop, write_run
+
+    loop = _load_loop(scenario)
+    folder = _out_folder(out, scenario, "run")
+    with Console(stderr=True).status(f"simulating {escape(str(scenario))}"):
+        result = run_loop(loop)
+    files = write_run(result, folder, loop.document.title)
+    metrics = result.metrics
+    table = Table(title=loop.document.title or f"{scenario.name}")
+    table.add_column("Metric")
+    table.add_column("Constrained", justify="right")
+    table.add_column("Unconstrained twin", justify="right")
+    table.add_row("index (2.190) vs twin", _value(metrics["index"]), "0")
+    table.add_row("max limit violation", _value(metrics["max_limit_violation"]), "")
+    for name, values in metrics["outputs"].items():
+        twin = values["unconstrained"]
+        for key in ("overshoot", "rise_time", "settling_time"):
+            table.add_row(f"{escape(name)}: {key.replace('_', ' ')}", _value(values[key]),
+                          _value(twin[key]))
+    console = Console()
+    console.print(table)
+    for path in files.values():
+        console.print(f"Wrote {path}", highlight=False, soft_wrap=True)
+    if metrics["max_limit_violation"] > 0:
+        raise typer.Exit(1)
+
+
+@app.command("awbt")
+def awbt_assistant(
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO.toml", show_default=False,
+                                             help="A scenario file with a statespace "
+                                                  "controller.")],
+    search: Annotated[bool, typer.Option(
+        "--search", help="Also search the placement of eig(F - M H) that minimizes the index.")
+    ] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", metavar="DIR", show_default=False,
+                     help="Output folder (default: SCENARIO-awbt)."),
+    ] = None,
+) -> None:
+    """Rank anti-windup gains M (Astrom, Kapoor, Hanus, slowest poles, none) on the
+    scenario's plant and experiment by the normed index (2.190) of Tables 2.6-2.9; write
+    awbt.csv and awbt.json to DIR.
+
+    Exit codes: 0 done; 2 a bad scenario file (or a controller that is not a statespace one).
+    """
+    from constrained_control.config.awbt import assistant, write_assistant
+
+    loop = _load_loop(scenario)
+    with Console(stderr=True).status(f"comparing anti-windup designs on {escape(str(scenario))}"):
+        try:
+            result = assistant(loop, scenario, search=search)
+        except InvalidArgumentError as error:
+            raise UsageError(str(error)) from None
+    folder = _out_folder(out, scenario, "awbt")
+    files = write_assistant(result, folder)
+    console = Console()
+    console.print(_awbt_table(result, loop.document.title or scenario.name))
+    for column, ranking in result.rankings.items():
+        console.print(f"[bold]{escape(column)}[/]: {escape(ranking)}", highlight=False)
+    if result.search is not None:
+        found = result.search
+        verdict = "better than" if found["improved"] else "no better than"
+        console.print(f"Search: eig(F - M H) = {escape(found['eigenvalues'])}: index "
+                      f"{found['index']:.4g}, {verdict} the slowest poles "
+                      f"({found['slowest_index']:.4g}) after {found['evaluations']} runs",
+                      highlight=False)
+    for name, reason in result.comparison.skipped.items():
+        console.print(f"[yellow]skipped {escape(name)}[/]: {escape(reason)}", highlight=False)
+    for path in files.values():
+        console.print(f"Wrote {path}", highlight=False, soft_wrap=True)
+
+
+def _awbt_table(result: Any, title: str) -> Table:
+    frame = result.comparison.table
+    table = Table(title=f"{title}: normed index (2.190), best = 1")
+    table.add_column("Design")
+    columns = [c for c in frame.columns if c not in ("eig(F - MH)", "stable")]
+    for column in columns:
+        table.add_column(escape(str(column)), justify="right")
+    table.add_column("eig(F - M H)", no_wrap=True)
+    table.add_column("stable")
+    for name, row in frame.iterrows():
+        cells = [f"{row[c]:.4f}" if name == "min(I)" else f"{row[c]:.2f}" for c in columns]
+        stable = row["stable"]
+        table.add_row(escape(str(name)), *cells, escape(str(row["eig(F - MH)"] or "")),
+                      "" if stable is None else ("yes" if stable else "[red]no[/]"))
+    return table
+
+
+@app.command("sweep")
+def sweep_command(
+    sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", show_default=False,
+                                               help="The sweep file (docs/sweeps.md).")],
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", metavar="ADDRESS", show_default=False,
+                     help="A running Dask scheduler (tcp://host:8786); default: a local "
+                          "cluster of 2 worker processes."),
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", metavar="DIR", show_default=False,
+                     help="Output folder (default: SWEEP-sweep); rerun with the same DIR to "
+                          "resume."),
+    ] = None,
+) -> None:
+    """Run a parameter grid / Monte Carlo sweep on Dask. Results are written per task as
+    they finish, so a rerun resumes an interrupted sweep and never recomputes a finished one;
+    the summary table and plots are written at the end.
+
+    Exit codes: 0 every task has a result; 1 a task failed (rerun to retry it); 2 bad input.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from constrained_control.config import ConfigError
+    from constrained_control.sweep import load_sweep, plan, run_sweep, write_summary
+
+    try:
+        sweep = load_sweep(sweep_file)
+        count = len(plan(sweep, sweep_file))
+    except ConfigError as error:
+        raise UsageError(str(error)) from None
+    folder = _out_folder(out, sweep_file, "sweep")
+    console = Console(stderr=True)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                  MofNCompleteColumn(), TimeElapsedColumn(), console=console) as progress:
+        bar = progress.add_task("sweep tasks", total=count)
+
+        def advance(task: Any, status: str) -> None:
+            if status == "failed":
+                progress.console.print(f"[red]✗[/] task {task.index} failed", highlight=False)
+            progress.advance(bar)
+
+        try:
+            outcome = run_sweep(sweep, sweep_file, folder, scheduler=scheduler, progress=advance)
+        except ConfigError as error:
+            raise UsageError(str(error)) from None
+    stdout = Console()
+    stdout.print(f"{len(outcome.tasks)} tasks: {len(outcome.computed)} computed, "
+                 f"{len(outcome.skipped)} already done, {len(outcome.failed)} failed",
+                 highlight=False)
+    for index, reason in sorted(outcome.failed.items()):
+        stdout.print(f"[red]task {index}[/]: {escape(reason)}", highlight=False)
+    if not outcome.complete:
+        stdout.print(f"Incomplete: rerun 'constrained-control sweep {sweep_file} --out "
+                     f"{folder}' to resume.", highlight=False, soft_wrap=True)
+        raise typer.Exit(1)
+    files = write_summary(outcome, sweep)
+    import pandas as pd
+
+    summary = pd.read_csv(files["summary_csv"])
+    table = Table(title=f"{sweep.name or sweep_file.name}: metrics per parameter (mean ± std)")
+    for column in ("Parameter", "Value", "Tasks", "Index (2.190)", "Overshoot",
+                   "Settling time", "Max violation"):
+        table.add_column(column, justify="left" if column == "Parameter" else "right",
+                         no_wrap=column == "Parameter")
+
+    def pair(row: Any, metric: str) -> str:
+        mean, std = row.get(f"{metric}_mean"), row.get(f"{metric}_std")
+        if mean is None or pd.isna(mean):
+            return "–"
+        return f"{mean:.4g}" + ("" if std is None or pd.isna(std) else f" ± {std:.2g}")
+
+    for row in summary.to_dict(orient="records"):
+        table.add_row(escape(str(row["parameter"])), _value(row["value"]), str(row["tasks"]),
+                      pair(row, "index"), pair(row, "overshoot"), pair(row, "settling_time"),
+                      pair(row, "max_limit_violation"))
+    stdout.print(table)
+    for path in files.values():
+        stdout.print(f"Wrote {path}", highlight=False, soft_wrap=True)
 
 
 def _one_line(outcome: StudyOutcome) -> str:

@@ -12,10 +12,9 @@ Examples
 --------
 >>> import pandas as pd
 >>> tasks = pd.DataFrame({"controller.gain": [1.0, 1.0, 2.0], "index": [0.1, 0.3, 0.2]})
->>> summary_table(tasks, ["controller.gain"], ["index"])[["value", "index_mean"]]
-  parameter value  index_mean
-0  controller.gain     1.0         0.2
-1  controller.gain     2.0         0.2
+>>> table = summary_table(tasks, ["controller.gain"], ["index"])
+>>> table[["value", "tasks", "index_mean"]].to_dict("list")
+{'value': [1.0, 2.0], 'tasks': [2, 1], 'index_mean': [0.2, 0.2]}
 """
 
 from __future__ import annotations
