@@ -28,7 +28,7 @@ Examples
 >>> round(plan.profile.speed(0.5), 3), round(plan.profile.speed(1.0), 3)
 (0.2, 0.05)
 >>> round(plan.nominal_duration, 2)                 # seconds, the time-based schedule
-11.5
+11.53
 """
 
 from __future__ import annotations
@@ -296,11 +296,12 @@ class Plan:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "target", as_vector(self.target, "target", 3))
-        # the time-based schedule t(s) = integral ds / v_n(s) on a 1 mm grid (midpoint rule;
-        # v_n > 0 inside the path, so every cell has a finite duration)
+        # the time-based schedule t(s) = integral ds / v_n(s) on a 1 mm grid; per cell
+        # dt = 2 ds / (v0 + v1), exact where v^2 is linear in s (constant acceleration) or v
+        # is constant, i.e. on every piece of the profile (v_n > 0 inside the path)
         grid = np.linspace(0.0, self.path.length, max(int(self.path.length / 1e-3), 2) + 1)
-        v = self.profile.speeds(0.5 * (grid[:-1] + grid[1:]))
-        dt = np.diff(grid) / v
+        v = self.profile.speeds(grid)
+        dt = 2.0 * np.diff(grid) / (v[:-1] + v[1:])
         object.__setattr__(self, "_schedule", (np.concatenate([[0.0], np.cumsum(dt)]), grid))
 
     @property

@@ -1,0 +1,225 @@
+"""Closed-loop trajectory execution: reference windup and its removal, events, bumpless transfers.
+
+Invariants asserted (numbers stated in each test): the path velocity controller keeps the
+reference within ``maximum_lead`` (plus one sample of motion) of the robot's projection under
+wheel saturation, while the time-based schedule runs away by more than half a metre; the
+commanded wheel speeds stay inside the polytope with scaling on; after an obstacle pause the
+same plan resumes at the same path parameter; re-planning, the change of execution rate and the
+hand-over to posture stabilization are bumpless within stated jumps.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from constrained_control.core.actuator import Actuator
+from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.robot.posture import MorinSamsonController, velocity_from_chained
+from constrained_control.robot.unicycle import wheels_from_body
+from constrained_control.robot.velocity import wheel_velocity_polytope
+from constrained_control.sim.scenario import Scenario
+from constrained_control.sim.simulator import simulate
+from constrained_control.trajectory.execution import (
+    Obstacle,
+    RateChange,
+    Replan,
+    TrajectoryExecutor,
+)
+from constrained_control.trajectory.generation import TaskCriteria, TrajectoryGenerator
+from constrained_control.trajectory.tracking import (
+    TrackingGains,
+    tracking_command,
+    wheel_unicycle_plant,
+)
+from tests.conformance.battery import check_controller
+
+T = 0.04
+B = 0.54
+WHEEL = 0.25
+LIMITS = wheel_velocity_polytope(B, -WHEEL, WHEEL)
+ACTUATOR = Actuator(-WHEEL, WHEEL, size=2)
+WAYPOINTS = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.5], [0.5, 1.5], [0.5, 3.5]]
+
+
+def run(executor, duration, start=(0.0, 0.0, 0.0)):
+    scenario = Scenario(duration, reference=0.0, initial_state=list(start))
+    return simulate(wheel_unicycle_plant(T, B), executor, ACTUATOR, scenario)
+
+
+def events(traj):
+    return {str(e): int(k) for k, e in reversed(list(enumerate(traj.info["event"]))) if e}
+
+
+def fast_plan():
+    """A plan that asks 0.3 m/s on the straights: the wheels (0.25 m/s) saturate."""
+    return TrajectoryGenerator(TaskCriteria(0.3, 0.1, 0.3), LIMITS).plan(WAYPOINTS)
+
+
+def test_executor_conforms_to_the_contract():
+    plan = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS).plan(WAYPOINTS)
+    check_controller(lambda: TrajectoryExecutor(plan, sample_time=T), [0.0], [0.0, 0.0, 0.0],
+                     [0.05, 0.0], bumpless=False)
+
+
+def test_tracking_law_by_hand():
+    g = TrackingGains(along=1.0, lateral=10.0, heading=2.0)
+    # reference 0.1 m ahead and 0.05 m to the left, heading 0.2 rad: e = (0.1, 0.05, 0.2)
+    v, omega = tracking_command([0, 0, 0], [0.1, 0.05, 0.2], 0.2, 0.1, g)
+    assert v == pytest.approx(0.2 * math.cos(0.2) + 0.1)
+    assert omega == pytest.approx(0.1 + 10.0 * 0.2 * 0.05 + 2.0 * math.sin(0.2))
+
+
+@pytest.mark.parametrize("execution", ["path_velocity", "path_based"])
+def test_closed_loop_reference_does_not_run_ahead_under_saturation(execution):
+    plan = fast_plan()
+    traj = run(TrajectoryExecutor(plan, execution, maximum_lead=0.1, sample_time=T), 45.0)
+    lead = np.asarray(traj.info["lead"])
+    assert np.min(traj.info["saturation"]) < 0.9  # the wheels really are the limit
+    # PVC: maximum_lead plus one sample of reference motion at cruise; path-based: the
+    # reference is the robot's projection (one sample old) plus one sample of motion
+    bound = 0.1 + 0.3 * T if execution == "path_velocity" else 2 * 0.3 * T
+    assert lead.max() <= bound + 1e-9
+    # scaling keeps the commands inside the polytope: nothing is clipped by the actuator
+    assert np.abs(traj.u_cmd).max() <= WHEEL + 1e-9
+    np.testing.assert_allclose(traj.u_cmd, traj.u_applied)
+    assert all(LIMITS.contains(body, tol=1e-9)
+               for body in np.column_stack([traj.u_cmd.mean(axis=1),
+                                            (traj.u_cmd[:, 0] - traj.u_cmd[:, 1]) / B]))
+    assert str(traj.info["mode"][-1]) == "accomplished"
+    assert max(plan.path.distance(p) for p in traj.x) < 0.03
+
+
+def test_time_based_reference_winds_up():
+    """The traditional scheme (Fig 3.3): the table runs on; the lead grows beyond 0.5 m."""
+    plan = fast_plan()
+    traj = run(TrajectoryExecutor(plan, "time", scaling=False, sample_time=T), 45.0)
+    lead = np.asarray(traj.info["lead"])
+    k = int(np.searchsorted(traj.t, 6.0))  # on the first straight, at cruise
+    assert lead[k] > lead[k // 2] > 0.0  # growing while saturated
+    assert lead.max() > 0.5
+    assert np.any(np.abs(traj.u_cmd) > WHEEL + 1e-6)  # the actuator clips
+
+
+def test_obstacle_pause_resumes_the_same_plan_at_the_same_parameter():
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
+    obstacle = Obstacle([1.2, 0.0], 0.1, appears=2.0, clears=8.0)
+    traj = run(TrajectoryExecutor(plan, "path_velocity", obstacles=[obstacle], sensor_range=0.3,
+                                  sample_time=T), 25.0)
+    e = events(traj)
+    paused, resumed = e["obstacle"], e["resume"]
+    s = np.asarray(traj.info["position"])
+    assert traj.t[resumed] == pytest.approx(8.0)
+    assert s[resumed - 1] == s[paused]  # the same path parameter while paused
+    assert np.ptp(traj.x[paused + 1:resumed, 0]) < 1e-12  # the robot waited
+    # detected at the sensor range: the robot's front distance to the obstacle edge <= 0.3
+    assert 1.2 - 0.1 - traj.x[paused, 0] <= 0.3 + 1e-9
+    assert set(np.asarray(traj.info["revision"]).tolist()) == {0}  # no re-planning
+    assert "accomplished" in e
+    # after the resume the reference stays with the robot (no catching up)
+    ref = np.column_stack([traj.info["reference_x"], traj.info["reference_y"]])
+    assert np.hypot(*(ref - traj.x[:, :2])[resumed:].T).max() < 0.03
+
+
+def test_time_based_reference_runs_on_during_the_pause():
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
+    obstacle = Obstacle([1.2, 0.0], 0.1, appears=2.0, clears=8.0)
+    traj = run(TrajectoryExecutor(plan, "time", obstacles=[obstacle], sample_time=T), 25.0)
+    e = events(traj)
+    s = np.asarray(traj.info["position"])
+    pause = traj.t[e["resume"]] - traj.t[e["obstacle"]]
+    assert s[e["resume"]] - s[e["obstacle"]] == pytest.approx(0.2 * pause, abs=0.01)
+
+
+def test_semi_autonomous_avoidance_continues_at_the_robots_progress():
+    """During the obstacle an avoidance law drives; the executor tracks the progress and
+    continues the same plan from the robot's projection when the obstacle has gone."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [4.0, 0.0]])
+    obstacle = Obstacle([1.2, 0.0], 0.1, appears=0.0, clears=9.0)
+
+    def sidestep(time, posture):  # a recovering plan: swerve left then straighten (open loop)
+        return (0.15, 0.4 * math.cos(0.8 * (time - 4.0)) if time < 7.9 else -posture[2])
+
+    ex = TrajectoryExecutor(plan, "path_velocity", obstacles=[obstacle], avoidance=sidestep,
+                            sample_time=T)
+    traj = run(ex, 35.0)
+    e = events(traj)
+    k = e["resume"]
+    s = np.asarray(traj.info["position"])
+    projection = np.asarray(traj.info["projection"])
+    assert str(traj.info["mode"][e["obstacle"]]) == "avoid"
+    assert s[k] >= projection[k] - 1e-9 and s[k] > s[e["obstacle"]] + 0.3
+    assert set(np.asarray(traj.info["revision"]).tolist()) == {0}
+    assert "accomplished" in e
+
+
+def test_replanning_is_bumpless():
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
+    ex = TrajectoryExecutor(plan, "path_velocity", generator=gen,
+                            replans=[Replan(5.0, [[2.0, 1.0], [2.0, 2.0]])], sample_time=T)
+    traj = run(ex, 30.0)
+    k = events(traj)["replan"]
+    ref = np.column_stack([traj.info["reference_x"], traj.info["reference_y"]])
+    speed = np.asarray(traj.info["speed"])
+    assert speed[k - 1] == pytest.approx(0.2)  # moving, not stopped
+    assert np.hypot(*(ref[k] - ref[k - 1])) <= 0.2 * T + 1e-9  # no jump of the reference
+    assert abs(speed[k] - speed[k - 1]) <= 0.3 * T + 1e-9  # speed within one acceleration step
+    jumps = np.abs(np.diff(traj.u_cmd[k - 3:k + 4], axis=0)).max()
+    assert jumps <= 0.02  # m/s per sample; the tracking law's own correction included
+    assert int(traj.info["revision"][-1]) == 1
+    assert np.hypot(*(traj.x[-1, :2] - [2.0, 2.0])) < 0.03
+
+
+def test_rate_change_keeps_the_path_speed():
+    """From 10 s the execution revises the path speed only every 25 samples (camera fixes at
+    1 Hz); the reference is still propagated at the controller rate with that speed."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [4.0, 0.0]])
+    ex = TrajectoryExecutor(plan, "path_velocity", rate_changes=[RateChange(10.0, 25)],
+                            sample_time=T)
+    traj = run(ex, 20.0)
+    k = events(traj)["rate"]
+    s = np.asarray(traj.info["position"])
+    assert int(traj.info["period"][k + 1]) == 25
+    np.testing.assert_allclose(np.diff(s[k - 25:k + 100]), 0.2 * T, atol=1e-12)
+    ref = np.column_stack([traj.info["reference_x"], traj.info["reference_y"]])
+    assert np.hypot(*(ref - traj.x[:, :2])[k:k + 100].T).max() < 0.02
+
+
+def test_handover_to_posture_stabilization_is_bumpless():
+    """At the end of the path the reference is at rest at the target; the Morin-Samson
+    controller (period 4 s) takes over. The wheel-speed jump is bounded by the two commands:
+    the path follower's (< 0.05 m/s, decelerated) and the posture controller's first output."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [1.5, 0.0], [1.5, 1.0]], final_heading=math.pi / 2 + 0.3)
+    posture = MorinSamsonController(k2=0.1, a=0.25, period=4.0)
+    ex = TrajectoryExecutor(plan, "path_velocity", goal_controller=posture, sample_time=T)
+    traj = run(ex, 30.0, start=(0.0, 0.05, 0.1))
+    e = events(traj)
+    k = e["goal"] + 1  # the first sample under posture stabilization
+    before = traj.u_cmd[k - 1]
+    assert np.abs(before).max() < 0.05
+    error = ex._goal_error(plan, traj.x[k])
+    first = wheels_from_body(velocity_from_chained(error, posture.inputs(error, 0.0)), B)
+    np.testing.assert_allclose(traj.u_cmd[k], first, atol=1e-12)
+    assert np.abs(traj.u_cmd[k] - before).max() <= np.abs(before).max() + np.abs(first).max()
+    assert np.abs(traj.u_cmd[k] - before).max() < 0.1  # the stated jump
+    final = ex._goal_error(plan, traj.x[-1])
+    assert math.hypot(final[0], final[1]) < 0.02 and abs(final[2]) < 0.05
+    assert str(traj.info["mode"][-1]) == "accomplished"
+
+
+def test_validation():
+    plan = fast_plan()
+    with pytest.raises(InvalidArgumentError, match="execution"):
+        TrajectoryExecutor(plan, "open_loop")
+    with pytest.raises(InvalidArgumentError, match="generator"):
+        TrajectoryExecutor(plan, replans=[Replan(1.0, [[1.0, 1.0]])])
+    with pytest.raises(InvalidArgumentError, match="goal_controller"):
+        TrajectoryExecutor(plan, goal_controller=MorinSamsonController(0.1, 0.25, 1.01))
+    with pytest.raises(InvalidArgumentError, match="clears"):
+        Obstacle([0, 0], 0.1, appears=2.0, clears=1.0)
