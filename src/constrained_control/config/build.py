@@ -254,7 +254,9 @@ def _check_sizes(loop: Loop, file: str) -> None:
                           f"{size} component{'s' if size > 1 else ''} (the controller's "
                           f"references)", loop.document.scenario.reference[0].value)
     _guard(file, "scenario", keys, lambda: scenario.load_array(times, plant.n_inputs))
-    _guard(file, "scenario", keys, lambda: scenario.impulse_array(0, 1.0, plant.n_states))
+    dt = loop.sample_time
+    _guard(file, "scenario", keys,
+           lambda: scenario.impulse_array(scenario.samples(dt), dt, plant.n_states))
     _guard(file, "scenario", keys, lambda: scenario.initial_state_vector(plant.n_states))
     _guard(file, "scenario", keys, lambda: scenario.noise_array(1, plant.n_outputs))
     if scenario.initial_input is not None:
