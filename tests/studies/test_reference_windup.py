@@ -1,0 +1,52 @@
+"""Study reference_windup (thesis Ch. 3): the claims hold, and the numbers behind them."""
+
+import math
+
+import numpy as np
+import pytest
+
+from constrained_control.studies import reference_windup as study
+from constrained_control.studies.base import load_reference
+
+
+@pytest.fixture(scope="module")
+def result():
+    return study.run(quick=True)
+
+
+def test_every_check_holds(result):
+    frame = result.compare()
+    assert len(frame) == len(load_reference("reference_windup")["checks"])
+    assert frame["holds"].all(), frame.loc[~frame["holds"], ["quantity", "thesis", "ours"]]
+
+
+def test_windup_numbers(result):
+    table = result.data["table"]
+    a = table.loc["A saturation"]
+    # the time-based reference runs away by more than 1 m; the closed loop keeps it < 2 cm
+    assert a.loc["time", "max tracking error [m]"] > 1.0
+    assert a.loc["path velocity", "max tracking error [m]"] < 0.02
+    assert a.loc["path velocity", "max lead [m]"] <= study.MAXIMUM_LEAD + 0.3 * study.SAMPLE_TIME
+    # time-based runs never get within 5 cm; closed loop does, later than the nominal table
+    assert math.isinf(a.loc["time", "completion time [s]"])
+    nominal = study.saturation_plan().nominal_duration
+    assert a.loc["path velocity", "completion time [s]"] > nominal
+    # lower bound: 7 m of straights at the wheel limit 0.25 m/s take at least 28 s
+    assert a.loc["path velocity", "completion time [s]"] > 7.0 / 0.25
+
+
+def test_lead_grows_at_the_speed_mismatch():
+    """Analytic: the table moves at 0.3 m/s, the saturated robot at 0.25 m/s."""
+    run = study.run_mode(study.saturation_plan(), "time", scaling=False, duration=7.0)
+    t = run["trajectory"].t
+    window = (t >= 2.0) & (t <= 6.0)
+    slope = np.polyfit(t[window], run["lead"][window], 1)[0]
+    assert slope == pytest.approx(0.3 - study.WHEEL_LIMIT, abs=0.003)
+    assert np.abs(run["trajectory"].u_applied[window]).max() == pytest.approx(study.WHEEL_LIMIT)
+
+
+def test_figures_present(result):
+    assert set(result.figures) == {"paths", "tracking_error", "wheel_velocities",
+                                   "path_parameter", "obstacle"}
+    axes = result.figures["wheel_velocities"].axes
+    assert len(axes) == 2 and all(len(ax.lines) >= 5 for ax in axes)  # 3 signals + 2 limits
