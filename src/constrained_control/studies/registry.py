@@ -62,6 +62,7 @@ _ENTRIES = [
     StudyInfo("odometry_calibration", "Odometry auto-calibration, two-step EKF on a realistic robot (Figs 4.2-4.6, Table 4.1)", "4.2.5", "constrained_control.studies.odometry_calibration"),  # noqa: E501
     StudyInfo("posture_stabilization", "Posture stabilization with noisy measurements and filtering (Figs 4.20-4.22, Table 4.3)", "4.4", "constrained_control.studies.posture_stabilization"),  # noqa: E501
     StudyInfo("path_following", "Receding-horizon path following with velocity scaling (Figs 4.12-4.17)", "4.3.6", "constrained_control.studies.path_following"),  # noqa: E501
+    StudyInfo("reference_windup", "Reference windup: open-loop time-based vs closed-loop trajectory execution (Figs 3.2-3.4)", "3.2-3.4", "constrained_control.studies.reference_windup"),  # noqa: E501
 ]
 
 STUDIES: dict[str, StudyInfo] = {entry.name: entry for entry in _ENTRIES}
