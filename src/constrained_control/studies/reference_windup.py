@@ -35,7 +35,7 @@ Examples
 >>> from constrained_control.studies.reference_windup import run_mode, saturation_plan
 >>> run = run_mode(saturation_plan(), "path_velocity", duration=5.0)
 >>> sorted(run)[:3]
-['completion', 'deviation', 'lead']
+['completion', 'deviation', 'errors']
 """
 
 from __future__ import annotations
