@@ -187,7 +187,8 @@ class CornerPath:
         in the frame of the incoming section; past it means ``s cos(beta) + d sin(beta) >= 0``.
         """
         beta = 0.5 * self.turn  # (4.64) beta = (theta_2 - theta_1) / 2
-        return np.asarray(s) * math.cos(beta) + np.asarray(d) * math.sin(beta) >= 0.0
+        # points on the bisector count as past it (1e-12 m absorbs the rounding of cos, sin)
+        return np.asarray(s) * math.cos(beta) + np.asarray(d) * math.sin(beta) >= -1e-12
 
 
 def _wrap(angle: float) -> float:

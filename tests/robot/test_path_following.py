@@ -1,0 +1,111 @@
+"""Straight-path controllers (4.36)-(4.41) and the receding-horizon follower (4.52)-(4.69)."""
+
+import math
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.robot.path_following import (
+    CornerPath,
+    FollowerState,
+    RecedingHorizonPathFollower,
+    peak_distance_gains,
+    straight_path_curvature,
+)
+from constrained_control.robot.unicycle import unicycle_step
+from constrained_control.robot.velocity import wheel_velocity_polytope
+from constrained_control.studies.path_following import follow, path_deviation_by_arc_length
+
+LIMITS = wheel_velocity_polytope(0.54, -0.25, 0.25, angular_max=0.5, forward_min=0.0,
+                                 forward_max=0.2)
+
+
+def test_gains_give_the_requested_damping():
+    l1, l2 = peak_distance_gains(0.5, 0.7)
+    assert l2 / (2 * math.sqrt(l1)) == pytest.approx(0.7)  # (4.38)
+    # (4.40) as printed: sqrt(l1) d_peak = exp(acos(zeta) / sqrt(1 - zeta^2))
+    assert math.sqrt(l1) * 0.5 == pytest.approx(math.exp(math.acos(0.7) / math.sqrt(1 - 0.49)))
+    with pytest.raises(InvalidArgumentError, match="damping"):
+        peak_distance_gains(0.5, 1.0)
+    # (4.41) equals (4.36) at theta_e = 0 and differs by sinc otherwise
+    assert straight_path_curvature(0.3, 0.0, l1, l2, nonlinear=True) == pytest.approx(-l1 * 0.3)
+    k_lin = straight_path_curvature(0.3, 0.5, l1, l2)
+    k_non = straight_path_curvature(0.3, 0.5, l1, l2, nonlinear=True)
+    assert k_non - k_lin == pytest.approx(-l1 * 0.3 * (math.sin(0.5) / 0.5 - 1))
+
+
+def test_corner_path_geometry():
+    path = CornerPath([1.0, 2.0], 0.0, math.pi / 2)
+    s, d, e = path.frame_errors([0.5, 2.3, 0.2], 0)
+    assert (s, d, e) == pytest.approx((-0.5, 0.3, 0.2))
+    s, d, e = path.frame_errors([0.5, 2.3, 0.2], 1)
+    assert (s, d, e) == pytest.approx((0.3, 0.5, 0.2 - math.pi / 2))
+    # the interior bisector of a left 90 degree turn is s + d = 0 in the incoming frame
+    assert path.past_bisector(-0.5, 0.5) and not path.past_bisector(-0.5, 0.4999)
+    with pytest.raises(InvalidArgumentError, match="heading_out"):
+        CornerPath([0, 0], 0.0, math.pi)
+
+
+def test_receding_horizon_law_equals_an_independent_qp():
+    # independent reference: CVXPY on the model (4.54) and the criterion (reconstruction)
+    N, T, v, lam, rho = 40, 0.04, 0.2, 0.0075, 0.02
+    path = CornerPath([0.0, 0.0], 0.0, math.pi / 3)
+    follower = RecedingHorizonPathFollower(path, v, None, T, N, lam, rho, scheduling=False)
+    posture = np.array([-0.15, 0.05, 0.1])
+    state = FollowerState(0, np.zeros(N), np.ones(N))
+    plan = follower._plan(state, posture)
+    n_hat = plan["n_hat"]
+    theta_r = np.where(np.arange(N + 1) >= n_hat, math.pi / 3, 0.0)
+    phi = cp.Variable(N)
+    d = cp.Variable(N + 1)
+    th = cp.Variable(N + 1)
+    constraints = [d[0] == 0.05, th[0] == 0.1]
+    for n in range(N):
+        constraints += [  # (4.54)
+            d[n + 1] == d[n] + T * v * (th[n] - theta_r[n]) + T**2 * v**2 / 2 * phi[n],
+            th[n + 1] == th[n] + T * v * phi[n],
+        ]
+    cost = (cp.sum_squares(d[1:]) + rho * cp.sum_squares(th[1:] - theta_r[1:])
+            + lam * cp.sum_squares(phi))
+    cp.Problem(cp.Minimize(cost), constraints).solve()
+    np.testing.assert_allclose(plan["phi"], phi.value, atol=1e-5)
+
+
+def test_corner_prediction_matches_the_kinematic_model():
+    path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
+    follower = RecedingHorizonPathFollower(path, 0.2, LIMITS, horizon=100)
+    posture = np.array([-0.6, 0.05, 0.0])
+    phi = np.full(100, 0.8)
+    gamma = np.full(100, 0.9)
+    n_hat = follower.predict_corner(posture, 0, phi, gamma)
+    # simulate the exact sampled model (4.2) with the same velocities
+    z = posture.copy()
+    crossing = None
+    for n in range(1, 101):
+        z = unicycle_step(z, [0.18, 0.18 * 0.8], 0.04)
+        if path.past_bisector(*path.frame_errors(z, 0)[:2]):
+            crossing = n
+            break
+    # (4.68) drops the sinc factor of (4.2)
+    assert crossing is not None and abs(n_hat - crossing) <= 1
+
+
+def test_figure_4_13_times_and_same_path():
+    straight = CornerPath([0.0, 0.0], 0.0)
+    free = follow(straight, (0.0, 1.0, 0.0), 12.0, constrained=False)
+    limited = follow(straight, (0.0, 1.0, 0.0), 12.0, constrained=True)
+    x = free.x[:, 0]
+    t_free = np.interp(1.0, x, free.t)
+    t_limited = np.interp(1.0, limited.x[:, 0], limited.t)
+    assert t_free == pytest.approx(7.6, abs=0.1)  # thesis: 7.6 s
+    assert 9.0 < t_limited < 9.8  # thesis: 9.56 s (limits reconstructed)
+    assert all(LIMITS.contains(u, tol=1e-9) for u in limited.u_applied)
+    assert path_deviation_by_arc_length(free, limited) < 5e-3
+
+
+def test_early_break_off_on_the_bisector():
+    path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
+    traj = follow(path, (-0.5, 0.5, 0.0), 2.0)
+    assert traj.info["section"][0] == 1  # the start lies on the bisector: switch at once
