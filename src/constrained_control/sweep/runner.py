@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import os
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -180,7 +181,10 @@ def run_sweep(
             by_key: dict[str, SweepTask] = {}
             futures = []
             for task in pending:
-                future = active.submit(task_function, task, str(results), key=f"sweep-{task.key}",
+                # a fresh key per submission: the same task of another output folder (or an
+                # earlier call) must never be served from the cluster's memory
+                key = f"sweep-{task.key}-{uuid.uuid4().hex[:8]}"
+                future = active.submit(task_function, task, str(results), key=key,
                                        retries=sweep.options.retries, pure=False)
                 by_key[future.key] = task
                 futures.append(future)

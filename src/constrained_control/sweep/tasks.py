@@ -159,7 +159,8 @@ def plan(sweep: SweepFile, sweep_file: str | Path) -> list[SweepTask]:
         try:
             build_loop(validate_scenario(document, base_file), base_file)
         except ConfigError as error:
-            culprit = next((k for k in parameters if error.key.startswith(k.split("[")[0])),
+            culprit = next((k for k in parameters
+                            if error.key.startswith(k.split("[")[0]) or k.startswith(error.key)),
                            None)
             key = (f'{"grid" if culprit in sweep.grid else "monte_carlo.parameters"}'
                    f'["{culprit}"]' if culprit else f"task {index}")
