@@ -217,3 +217,26 @@ def test_sparse_form_has_the_condensed_solution(random_cases, delta_input):
                                               refs[:_N2])
         np.testing.assert_allclose(states.reshape(_N2, -1), condensed, atol=1e-6)
     assert worst < 1e-6
+
+
+def test_exact_penalty_soft_solution_is_the_hard_one_when_feasible():
+    # exact L1 penalty: with rho1 above the multipliers the slack stays 0 and the soft QP has
+    # the hard solution wherever the hard QP is feasible
+    rng = np.random.default_rng(15)
+    sys = _model(rng, n=2, m=1, p=1)
+    actuator = Actuator(-0.5, 0.5, rate_upper=0.3)
+    hard = MPCProblem(sys, 10, 9, move_weight=0.1, actuator=actuator,
+                      constraints=[OutputLimits(upper=0.2)])
+    soft = MPCProblem(sys, 10, 9, move_weight=0.1, actuator=actuator,
+                      constraints=[OutputLimits(upper=0.2, soft=True)])
+    compared = 0
+    for _ in range(20):
+        p = hard.parameters(rng.normal(size=2) * 0.2, None, [0.0], [rng.uniform(0.0, 0.5)])
+        a = DaqpSolver(hard.qp).solve(*hard.qp.vectors(p))
+        if not a.success:
+            continue
+        b = DaqpSolver(soft.qp).solve(*soft.qp.vectors(p))
+        np.testing.assert_allclose(b.x[: soft.qp.n_moves], a.x, atol=1e-7)
+        assert b.x[soft.qp.n_moves :].max() < 1e-9
+        compared += 1
+    assert compared >= 5
