@@ -26,8 +26,8 @@ saturation feedback of Figs 3.2 and 3.4. Three ways to advance the path paramete
     ``maximum_lead``, so the reference cannot run away from the robot.
 ``"path_based"``
     Tarn et al. (1994, 1996): the reference is the point of the path at the robot's own
-    progress, ``s = max(s, projection)``; the trajectory "waits for the robot". The
-    feed-forward speed follows the same rule as above.
+    progress, ``s = projection`` at each revision (propagated with ``sdot`` in between); the
+    trajectory "waits for the robot". The feed-forward speed follows the same rule as above.
 
 With ``scaling`` on, the motion command ``(v, omega)`` is scaled into the velocity polytope
 (4.45), so the commanded wheel velocities stay inside the limits and the robot keeps its
@@ -74,12 +74,18 @@ from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentEr
 from constrained_control.core.polytope import Polytope
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
 from constrained_control.robot.posture import MorinSamsonController, velocity_from_chained
-from constrained_control.robot.unicycle import wheels_from_body
+from constrained_control.robot.unicycle import body_from_wheels, wheels_from_body
+from constrained_control.trajectory.following import PolylineFollower
 from constrained_control.trajectory.generation import Plan, TrajectoryGenerator, wrap_angle
 from constrained_control.trajectory.tracking import TrackingGains, tracking_command
 
 EXECUTION_MODES = ("time", "path_velocity", "path_based")
 """The ways of advancing the path parameter (see the module docstring)."""
+
+MOTION_CONTROLLERS = ("tracking", "receding_horizon")
+"""The motion controllers below the execution: reference-point tracking
+(:mod:`~constrained_control.trajectory.tracking`) or receding-horizon path following with
+velocity scaling (:mod:`~constrained_control.trajectory.following`)."""
 
 
 @dataclass(frozen=True)
@@ -195,6 +201,8 @@ class ExecutorState:
         Sample at which posture stabilization started (-1 before).
     posture_measurement : numpy.ndarray or None
         Chained-form measurement ``y(k)`` of the current Morin-Samson period (4.72).
+    motion : object
+        State of the receding-horizon follower (None with the tracking law).
     """
 
     plan: Plan
@@ -211,6 +219,7 @@ class ExecutorState:
     event: str
     posture_start: int
     posture_measurement: Any
+    motion: Any = None
 
 
 class TrajectoryExecutor(Controller):
@@ -231,7 +240,16 @@ class TrajectoryExecutor(Controller):
     scaling : bool
         Scale the motion command into ``polytope`` (4.45). Off: the actuator clips the wheels.
     gains : TrackingGains
-        Motion controller gains.
+        Gains of the tracking law (``motion="tracking"``).
+    motion : str
+        ``"tracking"`` (reference-point tracking, the default) or ``"receding_horizon"``: the
+        linear receding-horizon path follower with velocity scaling (4.52)-(4.69), one per
+        corner (:class:`~constrained_control.trajectory.following.PolylineFollower`); its
+        forward speed is ``min(gamma v_des, sdot)``, so the path speed of the execution sets
+        the pace and ``gamma`` is the saturation signal.
+    follower_settings : dict, optional
+        ``desired_velocity`` (default the plan's cruise speed) and the settings of
+        :class:`~constrained_control.robot.path_following.RecedingHorizonPathFollower`.
     sample_time : float
         Controller sample time [s] (0.04 s in the thesis).
     maximum_lead : float
@@ -285,6 +303,8 @@ class TrajectoryExecutor(Controller):
         polytope: Polytope | None = None,
         scaling: bool = True,
         gains: TrackingGains | None = None,
+        motion: str = "tracking",
+        follower_settings: dict[str, Any] | None = None,
         sample_time: float = 0.04,
         maximum_lead: float = 0.1,
         obstacles: Sequence[Obstacle] = (),
@@ -310,6 +330,11 @@ class TrajectoryExecutor(Controller):
         self.polytope = polytope if polytope is not None else plan.constraints
         self.scaling = bool(scaling) and self.polytope is not None
         self.gains = gains if gains is not None else TrackingGains()
+        if motion not in MOTION_CONTROLLERS:
+            raise InvalidArgumentError("motion", f"one of {MOTION_CONTROLLERS}", motion)
+        self.motion = motion
+        self.follower_settings = dict(follower_settings or {})
+        self._followers: dict[int, tuple[Any, PolylineFollower]] = {}
         self.sample_time = as_positive(sample_time, "sample_time")
         self.maximum_lead = as_positive(maximum_lead, "maximum_lead")
         self.obstacles = tuple(obstacles)
@@ -341,7 +366,8 @@ class TrajectoryExecutor(Controller):
         return ExecutorState(
             plan=self.plan, position=position, speed=0.0, mode="follow", sample=0, elapsed=0.0,
             period=1, since_update=0, projection=projection, saturation=1.0,
-            lowest_saturation=1.0, event="", posture_start=-1, posture_measurement=None)
+            lowest_saturation=1.0, event="", posture_start=-1, posture_measurement=None,
+            motion=self._motion_start(self.plan, posture))
 
     def output(self, state: ExecutorState, r: Any, y: Any) -> FloatArray:
         return self._command(state, self._measurement(y))[0]
@@ -355,7 +381,7 @@ class TrajectoryExecutor(Controller):
             if abs(c) > 1e-9:
                 ratio = min(ratio, max(0.0, min(1.0, a / c)))  # applied / commanded
         sigma = gamma * ratio
-        return self._advance(state, posture, sigma)
+        return self._advance(state, posture, sigma, applied)
 
     def info(self, state: ExecutorState) -> dict[str, Any]:
         plan = state.plan
@@ -383,6 +409,23 @@ class TrajectoryExecutor(Controller):
         heading = min(max(heading, -1.4), 1.4)  # chained form needs |theta| < pi/2
         return np.array([c * dx + s * dy, -s * dx + c * dy, math.tan(heading)])
 
+    def follower(self, plan: Plan) -> PolylineFollower:
+        """The receding-horizon follower chain of ``plan`` (built once per path)."""
+        cached = self._followers.get(id(plan.path))
+        if cached is None or cached[0] is not plan.path:
+            settings = dict(self.follower_settings)
+            v_des = settings.pop("desired_velocity", plan.profile.criteria.cruise_speed)
+            follower = PolylineFollower(plan.path, v_des, self.polytope, self.sample_time,
+                                        **settings)
+            self._followers[id(plan.path)] = (plan.path, follower)
+            return follower
+        return cached[1]
+
+    def _motion_start(self, plan: Plan, posture: FloatArray) -> Any:
+        if self.motion != "receding_horizon":
+            return None
+        return self.follower(plan).initial_state(posture)
+
     def _at_target(self, plan: Plan, posture: FloatArray) -> bool:
         """Mission accomplished: within the goal tolerance in position and heading."""
         error = self._goal_error(plan, posture)
@@ -407,6 +450,18 @@ class TrajectoryExecutor(Controller):
         return tracking_command(posture, ref[:3], float(ref[3]), float(ref[4]), self.gains)
 
     def _command(self, state: ExecutorState, posture: FloatArray) -> tuple[FloatArray, float]:
+        if self.motion == "receding_horizon" and state.mode == "follow":
+            # (4.42)-(4.45): u = gamma (v_des, v_des phi); the forward speed is then limited by
+            # the execution's path speed, omega / v = phi unchanged (the same xy path)
+            u, gamma = self.follower(state.plan).command(state.motion, posture)
+            v_max = float(u[0])
+            # along-track feedback keeps the robot with the path parameter, as e_x does in the
+            # tracking law (the follower itself has no time base)
+            along = state.position - state.projection
+            v = min(v_max, max(0.0, state.speed + self.gains.along * along))
+            body = u * (v / v_max) if v_max > 0.0 else np.zeros(2)
+            ratio = 1.0 if v_max >= state.speed else v_max / max(state.speed, 1e-12)
+            return wheels_from_body(body, self.wheel_base), ratio
         body = self._body_command(state, posture)
         gamma = 1.0
         if self.scaling and self.polytope is not None and np.any(body != 0.0):
@@ -415,8 +470,13 @@ class TrajectoryExecutor(Controller):
             body = gamma * body  # (4.42) same direction, inside the polytope
         return wheels_from_body(body, self.wheel_base), gamma  # (4.28)
 
-    def _advance(self, state: ExecutorState, posture: FloatArray, sigma: float) -> ExecutorState:
+    def _advance(self, state: ExecutorState, posture: FloatArray, sigma: float,
+                 applied: FloatArray) -> ExecutorState:
         k1 = state.sample + 1  # the sample the new state is for
+        motion = state.motion
+        if self.motion == "receding_horizon" and state.mode in ("follow", "avoid"):
+            body = body_from_wheels(applied, self.wheel_base)
+            motion = self.follower(state.plan).advance(motion, posture, body)
         t = state.sample * self.sample_time
         plan, mode, event = state.plan, state.mode, ""
         position, speed, elapsed = state.position, state.speed, state.elapsed
@@ -439,6 +499,7 @@ class TrajectoryExecutor(Controller):
             plan = self.generator.replan(plan, position, speed, e.waypoints, e.final_heading)
             position, elapsed, event = 0.0, 0.0, "replan"
             projection = plan.path.project(posture, 0.0, self.projection_window)
+            motion = self._motion_start(plan, posture)
             if self.execution == "path_based":
                 position = projection
         if mode in ("follow", "pause", "avoid"):
@@ -475,7 +536,7 @@ class TrajectoryExecutor(Controller):
                 interval = since * dt  # physical time since the last revision
                 a = plan.profile.criteria.acceleration
                 if self.execution == "path_based":
-                    position = max(position, projection)  # Tarn et al.: the robot's progress
+                    position = projection  # Tarn et al.: the robot's progress
                     limit = plan.profile.speed(position)
                 else:
                     lead = position - projection  # measurement feedback of Fig 3.2
@@ -494,7 +555,7 @@ class TrajectoryExecutor(Controller):
             plan=plan, position=float(position), speed=float(speed), mode=mode, sample=k1,
             elapsed=elapsed, period=period, since_update=since, projection=projection,
             saturation=float(sigma), lowest_saturation=float(lowest), event=event,
-            posture_start=posture_start, posture_measurement=measurement)
+            posture_start=posture_start, posture_measurement=measurement, motion=motion)
 
     def with_plan(self, state: ExecutorState, plan: Plan) -> ExecutorState:
         """Hand the executor a new plan from outside (the planner interrupting it), keeping the
@@ -502,4 +563,5 @@ class TrajectoryExecutor(Controller):
         :meth:`TrajectoryGenerator.replan`)."""
         if not isinstance(plan, Plan):
             raise ArgumentTypeError("plan", "a Plan", plan)
-        return replace(state, plan=plan, position=0.0, elapsed=0.0, event="replan")
+        return replace(state, plan=plan, position=0.0, elapsed=0.0, event="replan",
+                       motion=self._motion_start(plan, self.reference(state)[:3]))
