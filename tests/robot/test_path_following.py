@@ -109,3 +109,17 @@ def test_early_break_off_on_the_bisector():
     path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
     traj = follow(path, (-0.5, 0.5, 0.0), 2.0)
     assert traj.info["section"][0] == 1  # the start lies on the bisector: switch at once
+
+
+def test_nonlinear_rh_linearizes_to_the_linear_rh_law():
+    # for a 1 mm offset the nonlinear criterion (4.46)-(4.51) is the linear one (4.54)
+    from constrained_control.robot.path_following import NonlinearRecedingHorizonPathFollower
+
+    path = CornerPath([0.0, 0.0], 0.0)
+    kwargs = {"horizon": 30, "input_weight": 0.0075, "heading_weight": 0.02}
+    nonlinear = NonlinearRecedingHorizonPathFollower(path, 0.2, None, 0.04, **kwargs)
+    linear = RecedingHorizonPathFollower(path, 0.2, None, 0.04, scheduling=False, **kwargs)
+    posture = np.array([0.0, 1e-3, 2e-3])
+    phi_nl = nonlinear.solve(nonlinear.initial_state([0.0], posture), posture)
+    phi_lin = linear._plan(linear.initial_state([0.0], posture), posture)["phi"]
+    np.testing.assert_allclose(phi_nl, phi_lin, rtol=0.02, atol=1e-4)

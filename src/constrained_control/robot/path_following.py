@@ -372,3 +372,143 @@ class RecedingHorizonPathFollower(Controller):
         v = float(gamma[0]) * self.desired_velocity  # step 6
         return {"section": section, "phi": phi, "gamma": gamma, "v": v,
                 "omega": v * float(phi[0]), "n_hat": n_hat}
+
+
+class NonlinearRecedingHorizonPathFollower(Controller):
+    """The nonlinear receding-horizon path follower (4.46)-(4.51), solved on line with CasADi.
+
+    The predictions iterate the local-corner model (4.46) (the sampled model (4.2) without the
+    sinc factor) with ``v = v_des`` and ``omega = v phi``; the errors switch from the incoming
+    to the outgoing section where the predicted position crosses the interior bisector (4.48).
+    The criterion (lost; reconstruction DETAILS 5.4) is the linear controller's::
+
+        J = sum_{n=1}^{N} [ d(k+n)^2 + rho theta_e(k+n)^2 ] + lambda sum_{n=0}^{N-1} phi(k+n)^2
+
+    IPOPT solves it each sample, warm started with the previous plan shifted by one sample.
+    The applied command is velocity scaled like the linear follower's (4.45):
+    ``v = gamma(0) v_des``, ``omega = v phi(0)``.
+
+    Parameters
+    ----------
+    path : CornerPath
+        The path.
+    desired_velocity : float
+        ``v_des`` [m/s].
+    polytope : Polytope, optional
+        Velocity constraints (4.31) for the scaling; None: unconstrained.
+    sample_time, horizon, input_weight, heading_weight
+        As for :class:`RecedingHorizonPathFollower`.
+    max_iterations : int
+        IPOPT iteration limit per sample.
+
+    Examples
+    --------
+    >>> follower = NonlinearRecedingHorizonPathFollower(CornerPath([0, 0], 0.0), 0.2, horizon=10)
+    >>> state = follower.initial_state([0.0], [0.0, 0.1, 0.0])
+    >>> v, omega = follower.output(state, [0.0], [0.0, 0.1, 0.0])
+    >>> bool(v == 0.2 and omega < 0)            # 10 cm left of the path: turn right
+    True
+    """
+
+    input_size = 2
+    reference_size = 1
+    measurement_size = 3
+
+    def __init__(
+        self,
+        path: CornerPath,
+        desired_velocity: float,
+        polytope: Polytope | None = None,
+        sample_time: float = 0.04,
+        horizon: int = 100,
+        input_weight: float = 0.0075,
+        heading_weight: float = 0.02,
+        max_iterations: int = 50,
+    ) -> None:
+        self.path = path
+        self.desired_velocity = as_positive(desired_velocity, "desired_velocity")
+        self.polytope = polytope
+        self.sample_time = as_positive(sample_time, "sample_time")
+        if int(horizon) < 1:
+            raise InvalidArgumentError("horizon", "an integer >= 1", horizon)
+        self.horizon = int(horizon)
+        self.input_weight = as_positive(input_weight, "input_weight")
+        self.heading_weight = as_positive(heading_weight, "heading_weight", allow_zero=True)
+        self.max_iterations = int(max_iterations)
+        self._build()
+
+    def _build(self) -> None:
+        import casadi as ca
+
+        N, T, v = self.horizon, self.sample_time, self.desired_velocity
+        phi = ca.MX.sym("phi", N)
+        start = ca.MX.sym("start", 3)  # posture in the frame of section 0: (s, d, theta_e)
+        turn = self.path.turn
+        beta = 0.5 * turn
+        s, d, th = start[0], start[1], start[2]
+        cost = self.input_weight * ca.sumsqr(phi)
+        for n in range(N):
+            omega = v * phi[n]
+            s = s + T * v * ca.cos(th + T * omega / 2)  # (4.46) without the sinc factor
+            d = d + T * v * ca.sin(th + T * omega / 2)
+            th = th + T * omega
+            if self.path.sections == 2:
+                # (4.48): errors of the outgoing section past the interior bisector
+                past = s * math.cos(beta) + d * math.sin(beta) >= 0
+                d_out = -math.sin(turn) * s + math.cos(turn) * d
+                err_d = ca.if_else(past, d_out, d)
+                err_th = ca.if_else(past, th - turn, th)
+            else:
+                err_d, err_th = d, th
+            cost = cost + err_d**2 + self.heading_weight * err_th**2
+        problem: dict[str, Any] = {"x": phi, "p": start, "f": cost}
+        options: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                                   "ipopt.max_iter": self.max_iterations, "ipopt.tol": 1e-8}
+        self._solver = ca.nlpsol("nonlinear_rh", "ipopt", problem, options)
+
+    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> FollowerState:
+        return FollowerState(0, np.zeros(self.horizon), np.ones(self.horizon))
+
+    def solve(self, state: FollowerState, posture: Any) -> FloatArray:
+        """The optimal plan ``Phi`` for a posture, warm started from ``state``.
+
+        The last solution is memoized on ``(posture, state)``, so ``output`` followed by
+        ``update`` on the same sample solves once.
+        """
+        p = self._measurement(posture)
+        key = (tuple(p), id(state))
+        cached = getattr(self, "_last", None)
+        if cached is not None and cached[0] == key and cached[1] is state:
+            return np.asarray(cached[2])
+        s, d, theta_e = self.path.frame_errors(p, 0)
+        guess = np.concatenate([np.asarray(state.curvature_plan)[1:],
+                                np.asarray(state.curvature_plan)[-1:]])
+        solution = self._solver(x0=guess, p=[s, d, theta_e])
+        phi = np.asarray(solution["x"]).ravel()
+        self._last = (key, state, phi)
+        return phi
+
+    def _command(self, phi: FloatArray) -> tuple[float, float, FloatArray]:
+        if self.polytope is None:
+            gamma = np.ones_like(phi)
+        else:
+            gamma = velocity_scalings(self.polytope, self.desired_velocity, phi)  # (4.45)
+        v = float(gamma[0]) * self.desired_velocity
+        return v, v * float(phi[0]), gamma
+
+    def output(self, state: FollowerState, r: Any, y: Any) -> FloatArray:
+        v, omega, _ = self._command(self.solve(state, y))
+        return np.array([v, omega])
+
+    def update(self, state: FollowerState, r: Any, y: Any, u_applied: Any) -> FollowerState:
+        phi = self.solve(state, y)
+        _, _, gamma = self._command(phi)
+        section = state.section
+        if section == 0 and self.path.sections == 2:
+            s0, d0, _ = self.path.frame_errors(self._measurement(y), 0)
+            section = 1 if bool(self.path.past_bisector(s0, d0)) else 0
+        return FollowerState(section, phi, gamma)
+
+    def info(self, state: FollowerState) -> dict[str, Any]:
+        return {"section": state.section, "gamma": float(state.scaling_plan[0]),
+                "phi": float(state.curvature_plan[0])}

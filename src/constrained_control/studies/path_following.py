@@ -16,7 +16,10 @@ Reconstructions (DETAILS 5.4; the thesis lost them):
   previous sample's plan and scaled velocities (no low-pass filter on ``n_hat``);
 * "overshoot" of a turn: the largest excursion beyond the outgoing line after the switch.
 
-The nonlinear receding-horizon controller (4.46)-(4.51) is not part of this study.
+The nonlinear receding-horizon controller (4.46)-(4.51)
+(:class:`~constrained_control.robot.path_following.NonlinearRecedingHorizonPathFollower`,
+CasADi/IPOPT, same criterion and weights, warm started) runs on the same turns for comparison;
+the thesis gives no numbers for it, only that on-line minimization was too slow for real time.
 
 Examples
 --------
@@ -28,13 +31,18 @@ Examples
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from constrained_control.core.actuator import Actuator
-from constrained_control.robot.path_following import CornerPath, RecedingHorizonPathFollower
+from constrained_control.robot.path_following import (
+    CornerPath,
+    NonlinearRecedingHorizonPathFollower,
+    RecedingHorizonPathFollower,
+)
 from constrained_control.robot.unicycle import unicycle_plant, wheels_from_body
 from constrained_control.robot.velocity import wheel_velocity_polytope
 from constrained_control.sim.scenario import Scenario
@@ -53,10 +61,14 @@ TURNS = (30, 60, 90, 120, 150)
 
 
 def follow(path: CornerPath, start: Any, duration: float, constrained: bool = True,
-           **settings: Any) -> Trajectory:
-    """Simulate the follower on the kinematic unicycle from ``start`` for ``duration`` s."""
-    follower = RecedingHorizonPathFollower(
-        path, DESIRED_VELOCITY, LIMITS if constrained else None, SAMPLE_TIME, **settings)
+           nonlinear: bool = False, **settings: Any) -> Trajectory:
+    """Simulate a follower on the kinematic unicycle from ``start`` for ``duration`` s.
+
+    ``nonlinear`` selects the CasADi receding-horizon follower instead of the linear one.
+    """
+    kind = NonlinearRecedingHorizonPathFollower if nonlinear else RecedingHorizonPathFollower
+    follower = kind(path, DESIRED_VELOCITY, LIMITS if constrained else None, SAMPLE_TIME,
+                    **settings)
     scenario = Scenario(duration, reference=0.0, initial_state=list(start))
     return simulate(unicycle_plant(SAMPLE_TIME), follower, Actuator.unconstrained(2), scenario)
 
@@ -153,7 +165,7 @@ def run(quick: bool = False) -> StudyResult:
     ours["Fig 4.15 scaled velocities inside the constraints"] = "yes" if inside else "no"
 
     # -- Fig 4.16: turns of 30 to 150 degrees ---------------------------------------------
-    turns = (30, 90, 150) if quick else TURNS
+    turns = (30, 90, 150) if quick else TURNS  # the nonlinear comparison needs 90
     runs_turn = {}
     rows_turn = []
     for degrees in turns:
@@ -180,13 +192,35 @@ def run(quick: bool = False) -> StudyResult:
                        "min v [m/s]": float(traj.u_applied[40:, 0].min())})
     table17 = pd.DataFrame(rows17).set_index("setting")
 
+    # -- the nonlinear receding-horizon controller on the same turns ------------------------
+    rows_nl = []
+    runs_nl = {}
+    for degrees in ((90,) if quick else (30, 90, 150)):
+        path = CornerPath([0.0, 0.0], 0.0, math.radians(degrees))
+        started = time.perf_counter()
+        traj = follow(path, (-1.0, 0.0, 0.0), 15.0, nonlinear=True)
+        per_step = (time.perf_counter() - started) / len(traj.t)
+        runs_nl[degrees] = (path, traj)
+        linear = turn_metrics(path, runs_turn[degrees][1])
+        rows_nl.append({"turn [deg]": degrees, **turn_metrics(path, traj),
+                        "linear RH overshoot [m]": linear["overshoot [m]"],
+                        "mean time per sample [ms]": 1e3 * per_step})
+    table_nl = pd.DataFrame(rows_nl).set_index("turn [deg]")
+    notes.append(
+        "Nonlinear RH (CasADi/IPOPT, N = 100, warm start): mean time per sample "
+        f"{table_nl['mean time per sample [ms]'].mean():.0f} ms on this machine against the "
+        "40 ms sample time (the linear law takes well under 1 ms).")
+
     result = StudyResult.from_reference(
         "path_following", ours,
         tables=[Table("Figs 4.12-4.13: straight path from (0, 1 m, 0)", fig412.round(3)),
                 Table("Fig 4.14: 90 degree turn from several starts", table90.round(4)),
                 Table("Fig 4.16: turns from (-1, 0, 0), one parameter set", table_turn.round(4)),
-                Table("Fig 4.17: parameter variation on the 90 degree turn", table17.round(4))],
-        figures=_figures(free, limited, unscheduled[1e-4], runs90, fig415, runs_turn, runs17),
+                Table("Fig 4.17: parameter variation on the 90 degree turn", table17.round(4)),
+                Table("Nonlinear receding horizon (4.46)-(4.51) on the turns from (-1, 0, 0)",
+                      table_nl.round(4))],
+        figures=_figures(free, limited, unscheduled[1e-4], runs90, fig415, runs_turn, runs17,
+                         runs_nl),
         notes=notes,
     )
     return result
@@ -195,7 +229,8 @@ def run(quick: bool = False) -> StudyResult:
 def _figures(free: Trajectory, limited: Trajectory, unscheduled: Trajectory,
              runs90: dict[Any, Trajectory], fig415: Trajectory,
              runs_turn: dict[int, tuple[CornerPath, Trajectory]],
-             runs17: dict[str, Trajectory]) -> dict[str, Any]:
+             runs17: dict[str, Trajectory],
+             runs_nl: dict[int, tuple[CornerPath, Trajectory]]) -> dict[str, Any]:
     from matplotlib.figure import Figure
 
     figures: dict[str, Any] = {}
@@ -258,4 +293,16 @@ def _figures(free: Trajectory, limited: Trajectory, unscheduled: Trajectory,
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=7)
     figures["fig_4_17"] = fig
+
+    fig = Figure(figsize=(5, 5))
+    ax = fig.subplots()
+    for degrees, (_path, traj) in runs_nl.items():
+        ax.plot(traj.x[:, 0], traj.x[:, 1], label=f"nonlinear RH, {degrees} deg")
+        if degrees in runs_turn:
+            linear = runs_turn[degrees][1]
+            ax.plot(linear.x[:, 0], linear.x[:, 1], "--", label=f"linear RH, {degrees} deg")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="Nonlinear vs linear receding horizon")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7)
+    figures["nonlinear_rh"] = fig
     return figures
