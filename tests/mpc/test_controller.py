@@ -237,3 +237,15 @@ def test_sparse_osqp_backend_gives_the_daqp_loop():
                  _scenario(100.0))
     np.testing.assert_allclose(a.u_applied, b.u_applied, atol=1e-6)
     assert set(np.asarray(b.info["solver"])) == {"osqp-sparse"}
+
+
+def test_input_filter_state_is_driven_by_the_applied_input():
+    filt = StateSpace([[0.6]], [[0.4]], [[1.0]], [[0.5]], Discrete(1.0))
+    ctrl = PredictiveController(_problem(input_filter=filt, filtered_input_weight=0.5))
+    state = ctrl.initial_state([1.0], [0.0])
+    np.testing.assert_array_equal(state.filter_state, [0.0])
+    for applied in (0.2, 0.1, 0.3):
+        ctrl.output(state, [1.0], [0.0])
+        new = ctrl.update(state, [1.0], [0.0], [applied])
+        np.testing.assert_allclose(new.filter_state, 0.6 * state.filter_state + 0.4 * applied)
+        state = new

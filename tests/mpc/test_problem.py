@@ -240,3 +240,37 @@ def test_exact_penalty_soft_solution_is_the_hard_one_when_feasible():
         assert b.x[soft.qp.n_moves :].max() < 1e-9
         compared += 1
     assert compared >= 5
+
+
+def test_filtered_input_cost_2_112_equals_a_brute_force_evaluation():
+    rng = np.random.default_rng(16)
+    sys = _model(rng, n=2, m=1, p=1)
+    filt = StateSpace([[0.6]], [[0.4]], [[1.0]], [[0.5]], Discrete(0.5))  # uf = filtered u
+    N2, Nu, lam, wf = 8, 3, 0.2, 0.7
+    problem = MPCProblem(sys, N2, Nu, move_weight=lam, input_filter=filt,
+                         filtered_input_weight=wf)
+    x0, u_prev, xu0, r = rng.normal(size=2), rng.normal(size=1), rng.normal(size=1), 0.3
+    p = problem.parameters(x0, None, u_prev, [r], filter_state=xu0)
+    V = rng.normal(size=problem.qp.n_moves)
+    # brute force: Delta-u moves, held zero after Nu; simulate plant and filter
+    du = np.concatenate([V, np.zeros(N2 - Nu - 1)])
+    u = u_prev[0] + np.cumsum(du)
+    x, xu, cost = x0.copy(), xu0.copy(), 0.0
+    for i in range(N2):
+        cost += wf * float((filt.C @ xu + filt.D @ [u[i]])[0]) ** 2  # (2.112)
+        xu = filt.A @ xu + filt.B @ [u[i]]
+        x = sys.A @ x + sys.B @ [u[i]]
+        cost += float((sys.C @ x)[0] - r) ** 2
+    cost += lam * float(np.sum(du[: Nu + 1] ** 2))
+    assert problem.qp.objective(V, p) == pytest.approx(cost, rel=1e-10)
+
+
+def test_static_unit_filter_equals_the_input_weight():
+    rng = np.random.default_rng(17)
+    sys = _model(rng, n=2, m=1, p=1)
+    unit = StateSpace([[0.0]], [[0.0]], [[0.0]], [[1.0]], Discrete(0.5))
+    a = MPCProblem(sys, 6, 5, move_weight=0.1, input_weight=0.4)
+    b = MPCProblem(sys, 6, 5, move_weight=0.1, input_filter=unit, filtered_input_weight=0.4)
+    np.testing.assert_allclose(a.qp.H, b.qp.H, atol=1e-12)
+    np.testing.assert_allclose(a.qp.f_parameter, b.qp.f_parameter[:, : a.n_parameters],
+                               atol=1e-12)

@@ -84,6 +84,10 @@ class MPCState:
         ``"hard"`` or ``"softened"``.
     report : dict
         Diagnostics of the solve behind the last applied command (see :meth:`info`).
+    solution, command : optional
+        The QP solution and the command behind ``report`` (read by :meth:`info`).
+    filter_state : numpy.ndarray or None
+        State ``xu`` of the problem's input filter (2.112), driven by the applied input.
     """
 
     x_hat: FloatArray
@@ -95,6 +99,7 @@ class MPCState:
     report: dict[str, Any] = field(default_factory=dict)
     solution: QPSolution | None = None
     command: FloatArray | None = None
+    filter_state: FloatArray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -248,7 +253,11 @@ class PredictiveController(Controller):
         else:
             u_prev = self._input(u0, "u0")
         z = np.zeros(self.problem.augmented.n_integral)
-        return MPCState(x_hat=x_hat, z=z, u_prev=u_prev, report={"status": "not_started"})
+        xu = None
+        if self.problem.input_filter is not None:
+            xu = np.zeros(self.problem.n_filter_states)
+        return MPCState(x_hat=x_hat, z=z, u_prev=u_prev, report={"status": "not_started"},
+                        filter_state=xu)
 
     def output(self, state: MPCState, r: Any, y: Any) -> FloatArray:
         """The command for this sample (pure: calling it twice gives the same result)."""
@@ -276,10 +285,14 @@ class PredictiveController(Controller):
                 warm = _shift_warm(qp, decision.solution, plan)
             else:
                 warm = None
+        xu = state.filter_state
+        filt = self.problem.input_filter
+        if filt is not None and xu is not None:
+            xu = np.asarray(filt.A) @ xu + np.asarray(filt.B) @ u  # (2.112) with the applied u
         # the diagnostics are assembled lazily by info(): nothing extra on the hot path
         return MPCState(x_hat=x_next, z=z, u_prev=u, plan=plan, warm=warm,
                         warm_qp=decision.qp_name, report=decision.report,
-                        solution=decision.solution, command=decision.command)
+                        solution=decision.solution, command=decision.command, filter_state=xu)
 
     def info(self, state: MPCState) -> dict[str, Any]:
         """Diagnostics of the solve behind the last command.
@@ -315,7 +328,7 @@ class PredictiveController(Controller):
 
     # -- internals -------------------------------------------------------------------------------
     def _parameters(self, x: FloatArray, z: FloatArray, u_prev: FloatArray,
-                    refs: FloatArray) -> FloatArray:
+                    refs: FloatArray, xu: FloatArray | None = None) -> FloatArray:
         # MPCProblem.parameters without its validation (the shapes are the controller's own)
         aug = self.problem.augmented
         n, nz, nm, m = aug.n_plant, aug.n_integral, aug.n_input_memory, aug.n_inputs
@@ -325,7 +338,10 @@ class PredictiveController(Controller):
         p[n + nz : n + nz + nm] = u_prev
         start = n + nz + nm
         p[start : start + m] = u_prev
-        p[start + m :].reshape(-1, aug.n_outputs)[:] = refs  # r(k..k+N2), held without preview
+        end = p.size - self.problem.n_filter_states
+        p[start + m : end].reshape(-1, aug.n_outputs)[:] = refs  # r(k..k+N2), held w/o preview
+        if end < p.size:
+            p[end:] = xu
         return p
 
     def _project(self, u: FloatArray, u_prev: FloatArray) -> FloatArray:
@@ -364,7 +380,7 @@ class PredictiveController(Controller):
             return _Decision(held, state.x_hat, None, None, "hard", base, refs, y)
         x_filtered = state.x_hat + self.observer_gain @ (y - self._C @ state.x_hat)
         problem = self.problem
-        p = self._parameters(x_filtered, state.z, state.u_prev, refs)
+        p = self._parameters(x_filtered, state.z, state.u_prev, refs, state.filter_state)
         warm_hard = state.warm if state.warm_qp == "hard" else None
         solution = self._solve(self._solver, self._qp, p, warm_hard, state.plan)
         qp_name = "hard"

@@ -58,7 +58,13 @@ from constrained_control.mpc.constraints import (
     Rows,
     SoftPenalty,
 )
-from constrained_control.mpc.prediction import AugmentedModel, Prediction, augment_model, predict
+from constrained_control.mpc.prediction import (
+    AugmentedModel,
+    Prediction,
+    augment_model,
+    filtered_input_prediction,
+    predict,
+)
 
 _CONSTRAINT_TYPES = (InputLimits, OutputLimits, ReferenceShaping, CombinedInputConstraint)
 
@@ -199,6 +205,13 @@ class MPCProblem:
         :class:`CombinedInputConstraint`.
     preview : bool
         Whether the controller receives the future references ``r(k), ..., r(k+N2)``.
+    input_filter : StateSpace or python-control system, optional
+        A discrete filter ``xu(k+1) = Au xu + Bu u``, ``uf = Cu xu + Du u`` of the input
+        (2.112); the criterion then also weighs the filtered input over the horizon,
+        ``sum_{i=0}^{N2-1} |uf(k+i)|^2_Wf``, predicted by (2.113). Its state ``xu(k)`` is the
+        last part of the parameter vector.
+    filtered_input_weight : float or array_like
+        ``Wf`` (scalar, diagonal or square).
 
     Examples
     --------
@@ -226,13 +239,16 @@ class MPCProblem:
         actuator: Actuator | None = None,
         constraints: Any = (),
         preview: bool = False,
+        input_filter: Any = None,
+        filtered_input_weight: Any = 1.0,
     ) -> None:
         self._settings = {
             "model": model, "horizon": horizon, "control_horizon": control_horizon,
             "first": first, "sample_time": sample_time, "output_weight": output_weight,
             "move_weight": move_weight, "input_weight": input_weight,
             "integral_weight": integral_weight, "integral": integral, "delta_input": delta_input,
-            "preview": preview,
+            "preview": preview, "input_filter": input_filter,
+            "filtered_input_weight": filtered_input_weight,
         }
         sys = model if isinstance(model, StateSpace) else as_statespace(model)
         if not sys.timebase.is_discrete:
@@ -265,6 +281,16 @@ class MPCProblem:
         self.move_weight = _weight(move_weight, "move_weight", m)
         self.input_weight = _weight(input_weight, "input_weight", m)
         self.integral_weight = _weight(integral_weight, "integral_weight", p_out)
+        self.input_filter: StateSpace | None = None
+        if input_filter is not None:
+            filt = (input_filter if isinstance(input_filter, StateSpace)
+                    else as_statespace(input_filter))
+            if not filt.timebase.is_discrete or filt.n_inputs != m:
+                raise InvalidArgumentError(
+                    "input_filter", f"a discrete-time filter with {m} inputs", filt)
+            self.input_filter = filt
+            self.filtered_input_weight = _weight(filtered_input_weight, "filtered_input_weight",
+                                                 filt.n_outputs)
         extra = tuple(constraints)
         for item in extra:
             if not isinstance(item, _CONSTRAINT_TYPES):
@@ -294,13 +320,20 @@ class MPCProblem:
 
     # -- sizes and the parameter vector ----------------------------------------------------------
     @property
+    def n_filter_states(self) -> int:
+        """Number of states ``xu`` of the input filter (0 without one)."""
+        return 0 if self.input_filter is None else self.input_filter.n_states
+
+    @property
     def n_parameters(self) -> int:
-        """Length of ``p = [xa; u(k-1); r(k..k+N2)]``."""
+        """Length of ``p = [xa; u(k-1); r(k..k+N2); xu]``."""
         aug = self.augmented
-        return aug.n_states + aug.n_inputs + (self.horizon + 1) * aug.n_outputs
+        return (aug.n_states + aug.n_inputs + (self.horizon + 1) * aug.n_outputs
+                + self.n_filter_states)
 
     def parameters(
-        self, x: Any, z: Any = None, u_prev: Any = None, references: Any = None
+        self, x: Any, z: Any = None, u_prev: Any = None, references: Any = None,
+        filter_state: Any = None,
     ) -> FloatArray:
         """The parameter vector of one sample.
 
@@ -315,6 +348,8 @@ class MPCProblem:
         references : array_like, optional
             ``r(k)`` (shape ``(p,)``, held over the horizon) or ``r(k), ..., r(k+N2)``
             (shape ``(N2 + 1, p)``). Default zero.
+        filter_state : array_like, optional
+            State ``xu(k)`` of the input filter (default zero).
         """
         aug = self.augmented
         m, p_out = aug.n_inputs, aug.n_outputs
@@ -329,7 +364,9 @@ class MPCProblem:
             elif R.shape != (self.horizon + 1, p_out):
                 raise DimensionError("references", f"({p_out},) or ({self.horizon + 1}, {p_out})",
                                      R.shape)
-        return np.concatenate([xa, u, R.ravel()])
+        nf = self.n_filter_states
+        xu = np.zeros(nf) if filter_state is None else np.asarray(filter_state, float).reshape(nf)
+        return np.concatenate([xa, u, R.ravel(), xu])
 
     def unconstrained_moves(self, p: Any) -> FloatArray:
         """The unconstrained optimum ``V* = -H^-1 f`` (moves only)."""
@@ -437,7 +474,24 @@ class MPCProblem:
             terms.append((maps.rate_A, maps.rate_K, np.kron(np.eye(moves), self.move_weight)))
         if np.any(self.input_weight):
             terms.append((maps.input_A, maps.input_K, np.kron(np.eye(moves), self.input_weight)))
+        if self.input_filter is not None and np.any(self.filtered_input_weight):
+            terms.append(self._filtered_input_term(maps))
         return terms
+
+    def _filtered_input_term(self, maps: HorizonMaps) -> tuple[Any, Any, Any]:
+        # (2.113): Uf = Fu xu(k) + Gf U with U = u(k..k+N2-1) = Ux xa + Uv V (2.105)
+        filt = self.input_filter
+        if filt is None:  # pragma: no cover - guarded by the caller
+            raise InvalidArgumentError("input_filter", "a filter")
+        N2, na = self.horizon, self.augmented.n_states
+        Fu, Gf = filtered_input_prediction(filt.A, filt.B, filt.C, filt.D, N2)
+        Uv = np.asarray(self.prediction.Uv)
+        L = np.zeros((Gf.shape[0], maps.n_moves))
+        L[:, : Uv.shape[1]] = Gf @ Uv
+        M = np.zeros((Gf.shape[0], self.n_parameters))
+        M[:, :na] = Gf @ np.asarray(self.prediction.Ux)
+        M[:, self.n_parameters - self.n_filter_states :] = Fu
+        return L, M, np.kron(np.eye(N2), self.filtered_input_weight)
 
     def _rows(self, soften_outputs: bool, maps: HorizonMaps) -> list[Rows]:
         rows: list[Rows] = []
