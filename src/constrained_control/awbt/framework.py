@@ -327,7 +327,7 @@ def anti_windup_law(
     (0.9875, 0.025)
     """
     ctrl = _check_controller(controller)
-    if hold not in HOLDS:
+    if not isinstance(hold, str) or hold not in HOLDS:
         raise InvalidArgumentError("hold", "'applied' or 'mismatch'", hold)
     return ctrl.law(ctrl.check_gain(gain), sample_time, method, hold)
 

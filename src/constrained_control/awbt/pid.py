@@ -68,7 +68,10 @@ def _finite(value: Any, name: str) -> float:
 
 
 def _positive_or_inf(value: Any, name: str) -> float:
-    number = float(value)
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError(name, "a real number", value) from exc
     if number == math.inf:
         return number
     return as_positive(number, name)

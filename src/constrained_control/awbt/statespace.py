@@ -105,11 +105,14 @@ class TwoDofController:
         """Length of ``y``."""
         return int(self.Jy.shape[1])
 
-    def check_gain(self, M: Any) -> FloatArray:
-        """Return ``M`` as an ``(nc, n_u)`` array (``None`` is zero: no anti-windup)."""
+    def check_gain(self, M: Any, name: str = "M") -> FloatArray:
+        """Return ``M`` as an ``(nc, n_u)`` array (``None`` is zero: no anti-windup).
+
+        ``name`` is the argument named in a validation error.
+        """
         if M is None:
             return np.zeros((self.n_states, self.input_size))
-        return as_matrix(M, "M", self.n_states, self.input_size)
+        return as_matrix(M, name, self.n_states, self.input_size)
 
     def anti_windup_matrix(self, M: Any) -> FloatArray:
         """``F - M H``, the controller dynamics while saturated (2.23), (2.189)."""
@@ -177,7 +180,7 @@ class TwoDofController:
         >>> round(float(law.Phi[0, 0]), 6), round(float(law.Gamma_u[0, 0]), 6)
         (0.9875, 0.025)
         """
-        if hold not in ("mismatch", "applied"):
+        if not isinstance(hold, str) or hold not in ("mismatch", "applied"):
             raise InvalidArgumentError("hold", "'mismatch' or 'applied'", hold)
         gain = self.check_gain(M)
         nr, ny = self.reference_size, self.measurement_size
@@ -256,7 +259,7 @@ class StateSpaceController(LinearLawController):
                 raise InvalidArgumentError("sample_time", "a sample time for a continuous design")
             sample_time = controller.timebase.sample_time
         self.design = controller
-        self.M = controller.check_gain(anti_windup)
+        self.M = controller.check_gain(anti_windup, "anti_windup")
         self.method = method
         self.hold = hold
         law = controller.law(self.M, as_positive(sample_time, "sample_time"), method, hold)

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from constrained_control.core.errors import DimensionError, InvalidArgumentError
+from constrained_control.core.errors import ArgumentTypeError, DimensionError, InvalidArgumentError
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
 
 
@@ -55,6 +55,14 @@ def nonempty_interval(
     new_lower = np.where(empty & (u_prev < u_min), upper, lower)
     new_upper = np.where(empty & (u_prev > u_max), lower, upper)
     return new_lower, new_upper
+
+
+def _check_numbers(value: Any, name: str) -> None:
+    # a ragged or non-numeric limit is a type error naming the limit (not a numpy error)
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError(name, "a real number or a vector of real numbers", value) from exc
 
 
 def _limit_vector(value: Any, name: str, size: int, default: float) -> FloatArray:
@@ -95,6 +103,13 @@ class Actuator:
     _rate_limited: bool = field(default=False, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        for name, value in (("lower", self.lower), ("upper", self.upper),
+                            ("rate_lower", self.rate_lower), ("rate_upper", self.rate_upper)):
+            if value is not None:
+                _check_numbers(value, name)
+        if self.size is not None and (isinstance(self.size, bool)
+                                      or not isinstance(self.size, int | np.integer)):
+            raise ArgumentTypeError("size", "a positive integer number of inputs", self.size)
         sizes = {
             name: int(np.size(v))
             for name, v in (("lower", self.lower), ("upper", self.upper),
@@ -118,9 +133,9 @@ class Actuator:
             )
         rate_lower_in, rate_upper_in = self.rate_lower, self.rate_upper
         if rate_lower_in is None and rate_upper_in is not None:
-            rate_lower_in = -np.asarray(rate_upper_in, dtype=float)
+            rate_lower_in = -_limit_vector(rate_upper_in, "rate_upper", size, np.inf)
         if rate_upper_in is None and rate_lower_in is not None:
-            rate_upper_in = -np.asarray(rate_lower_in, dtype=float)
+            rate_upper_in = -_limit_vector(rate_lower_in, "rate_lower", size, -np.inf)
         rate_lower = _limit_vector(rate_lower_in, "rate_lower", size, -np.inf)
         rate_upper = _limit_vector(rate_upper_in, "rate_upper", size, np.inf)
         if np.any(np.isnan(rate_lower)) or np.any(np.isnan(rate_upper)):

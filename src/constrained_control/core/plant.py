@@ -20,12 +20,19 @@ Examples
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from constrained_control.core.errors import DimensionError, InvalidArgumentError, TimebaseError
+from constrained_control.core.errors import (
+    ArgumentTypeError,
+    DimensionError,
+    InvalidArgumentError,
+    TimebaseError,
+)
 from constrained_control.core.timebase import Continuous, Discrete, Timebase, check_timebase
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
 from constrained_control.lti.statespace import StateSpace, as_statespace, zoh_matrices
@@ -63,7 +70,12 @@ class Plant:
     def _names(self, names: Sequence[str] | None, prefix: str, size: int, arg: str) -> list[str]:
         if names is None:
             return [f"{prefix}{i + 1}" for i in range(size)]
-        names = list(names)
+        try:
+            names = list(names)
+        except TypeError as exc:
+            raise ArgumentTypeError(arg, "a sequence of names (str)", names) from exc
+        if isinstance(names, str) or not all(isinstance(name, str) for name in names):
+            raise ArgumentTypeError(arg, "a sequence of names (str)", names)
         if len(names) != size:
             raise DimensionError(arg, f"({size},) names", len(names))
         return names
@@ -112,7 +124,8 @@ class LinearPlant(Plant):
         input_names: Sequence[str] | None = None,
         output_names: Sequence[str] | None = None,
     ) -> None:
-        system = StateSpace(A, B, C, D, check_timebase(timebase or Continuous()))
+        timebase = Continuous() if timebase is None else timebase
+        system = StateSpace(A, B, C, D, check_timebase(timebase))
         self._init_from(system, state_names, input_names, output_names)
 
     def _init_from(
@@ -219,11 +232,12 @@ class NonlinearPlant(Plant):
             ("n_outputs", n_outputs),
             ("substeps", substeps),
         ):
-            if int(value) != value or value < (1 if name == "substeps" else 0):
+            if (not isinstance(value, numbers.Real) or not math.isfinite(value)
+                    or int(value) != value or value < (1 if name == "substeps" else 0)):
                 raise InvalidArgumentError(name, "a non-negative integer", value)
         self.f, self.h = f, h
         self.n_states, self.n_inputs, self.n_outputs = int(n_states), int(n_inputs), int(n_outputs)
-        self.timebase = check_timebase(timebase or Continuous())
+        self.timebase = check_timebase(Continuous() if timebase is None else timebase)
         self.substeps = int(substeps)
         self.state_names = self._names(state_names, "x", self.n_states, "state_names")
         self.input_names = self._names(input_names, "u", self.n_inputs, "input_names")

@@ -20,6 +20,8 @@ FloatArray = NDArray[np.float64]
 
 
 def _as_float(value: Any, name: str) -> FloatArray:
+    if isinstance(value, np.ndarray) and np.iscomplexobj(value) and np.any(value.imag != 0):
+        raise ArgumentTypeError(name, "an array of real numbers (not complex)", value)
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:

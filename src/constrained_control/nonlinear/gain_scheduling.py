@@ -52,7 +52,7 @@ _SCALINGS = ("nonlinear", "linear")
 
 
 def _check_scaling(scaling: Any) -> Scaling:
-    if scaling not in _SCALINGS:
+    if not isinstance(scaling, str) or scaling not in _SCALINGS:
         raise InvalidArgumentError("scaling", f"one of {_SCALINGS}", scaling)
     return scaling
 

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
 from constrained_control.core.polytope import Polytope
 from constrained_control.core.validation import FloatArray, as_positive
 
@@ -76,6 +76,15 @@ def wheel_velocity_polytope(
     (True, False)
     """
     b = as_positive(wheel_base, "wheel_base")
+    for name, value in (("wheel_min", wheel_min), ("wheel_max", wheel_max),
+                        ("angular_min", angular_min), ("angular_max", angular_max),
+                        ("forward_min", forward_min), ("forward_max", forward_max)):
+        if value is None and name.startswith("angular"):
+            continue  # None: the default of the angular limits
+        try:
+            float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError) as exc:
+            raise ArgumentTypeError(name, "a real number", value) from exc
     if angular_max is None:
         angular_max = math.inf if angular_min is None else -float(angular_min)
     if angular_min is None:

@@ -69,6 +69,7 @@ class Steps(Reference):
     """
 
     def __init__(self, changes: Sequence[tuple[float, Any]]) -> None:
+        check_events(changes, "changes")
         if len(changes) == 0:
             raise InvalidArgumentError("changes", "at least one (time, value) pair")
         times = np.array([float(c[0]) for c in changes])
@@ -138,6 +139,33 @@ class SequenceReference(Reference):
     def sample(self, times: FloatArray) -> FloatArray:
         index = np.floor(np.asarray(times) / self.sample_time + _EPS).astype(int)
         return self.values[np.clip(index, 0, len(self.values) - 1)]
+
+
+def check_events(events: Any, name: str) -> None:
+    """Check that ``events`` is a sequence of ``(time, value)`` pairs with finite real times.
+
+    Examples
+    --------
+    >>> check_events([(0.0, 1.0), (2.0, [1.0, 2.0])], "loads")
+    >>> try:
+    ...     check_events([(0.0,)], "loads")
+    ... except ValueError as err:
+    ...     print(err)
+    loads[0]: expected a pair (time, value), got (0.0,)
+    """
+    if isinstance(events, str | bytes | dict) or not isinstance(events, Sequence | np.ndarray):
+        raise ArgumentTypeError(name, "a sequence of (time, value) pairs", events)
+    for i, event in enumerate(events):
+        if (isinstance(event, str | bytes) or not isinstance(event, Sequence | np.ndarray)
+                or (isinstance(event, np.ndarray) and event.ndim != 1) or len(event) != 2):
+            raise InvalidArgumentError(f"{name}[{i}]", "a pair (time, value)", event)
+        try:
+            time = float(event[0])
+        except (TypeError, ValueError) as exc:
+            raise ArgumentTypeError(f"{name}[{i}] time", "a real number", event[0]) from exc
+        if not np.isfinite(time):
+            raise InvalidArgumentError(f"{name}[{i}] time", "a finite number", time)
+        as_vector(event[1], f"{name}[{i}] value")
 
 
 def steps(changes: Sequence[tuple[float, Any]]) -> Steps:
@@ -249,6 +277,11 @@ class Scenario:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "duration", as_positive(self.duration, "duration"))
+        if not (callable(self.reference) or isinstance(self.reference, Reference)):
+            as_vector(self.reference, "reference")  # a constant: name it in any error
+        if not callable(self.loads):
+            check_events(self.loads, "loads")
+        check_events(self.impulses, "impulses")
         object.__setattr__(self, "_reference", as_reference(self.reference))
         if self.noise is not None and not isinstance(self.noise, GaussianNoise | UniformNoise):
             raise ArgumentTypeError("noise", "GaussianNoise, UniformNoise or None", self.noise)
