@@ -514,6 +514,7 @@ def sweep_command(
     matplotlib.use("Agg")
     from constrained_control.config import ConfigError
     from constrained_control.sweep import load_sweep, plan, run_sweep, write_summary
+    from constrained_control.sweep.runner import connect
 
     try:
         sweep = load_sweep(sweep_file)
@@ -522,19 +523,31 @@ def sweep_command(
         raise UsageError(str(error)) from None
     folder = _out_folder(out, sweep_file, "sweep")
     console = Console(stderr=True)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                  MofNCompleteColumn(), TimeElapsedColumn(), console=console) as progress:
-        bar = progress.add_task("sweep tasks", total=count)
-
-        def advance(task: Any, status: str) -> None:
-            if status == "failed":
-                progress.console.print(f"[red]✗[/] task {task.index} failed", highlight=False)
-            progress.advance(bar)
-
+    client = None
+    if scheduler is not None:
         try:
-            outcome = run_sweep(sweep, sweep_file, folder, scheduler=scheduler, progress=advance)
+            client = connect(scheduler)
         except ConfigError as error:
             raise UsageError(str(error)) from None
+    try:
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                      MofNCompleteColumn(), TimeElapsedColumn(), console=console) as progress:
+            bar = progress.add_task("sweep tasks", total=count)
+
+            def advance(task: Any, status: str) -> None:
+                if status == "failed":
+                    progress.console.print(f"[red]✗[/] task {task.index} failed",
+                                           highlight=False)
+                progress.advance(bar)
+
+            try:
+                outcome = run_sweep(sweep, sweep_file, folder, client=client,
+                                    progress=advance)
+            except ConfigError as error:
+                raise UsageError(str(error)) from None
+    finally:
+        if client is not None:
+            client.close()
     stdout = Console()
     stdout.print(f"{len(outcome.tasks)} tasks: {len(outcome.computed)} computed, "
                  f"{len(outcome.skipped)} already done, {len(outcome.failed)} failed",

@@ -6,6 +6,7 @@ Computations are counted by the marker each task attempt writes (``attempts/``).
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 from pathlib import Path
@@ -78,6 +79,7 @@ def client():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as connected:
+        connected.run(importlib.import_module, "constrained_control.sweep.tasks")  # warm up
         yield connected
 
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +41,8 @@ import pandas as pd
 from constrained_control.config.build import Loop
 from constrained_control.core.actuator import Actuator
 from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.sim.experiment import run_pairs
 from constrained_control.sim.metrics import overshoot, performance_index, rise_time, settling_time
-from constrained_control.sim.simulator import simulate, simulate_unconstrained
 from constrained_control.sim.trajectory import Trajectory
 
 __all__ = ["LoopRun", "first_step", "limit_violation", "loop_metrics", "run_frame", "run_loop",
@@ -170,15 +170,28 @@ def loop_metrics(run: Trajectory, twin: Trajectory, actuator: Actuator,
 
 def run_loop(loop: Loop) -> LoopRun:
     """Simulate ``loop`` constrained and unconstrained and measure the pair."""
-    run = simulate(loop.plant, loop.controller, loop.actuator, loop.scenario)
-    twin = simulate_unconstrained(loop.plant, loop.controller, loop.scenario)
+    # run_pairs takes the batch fast path for linear loops (same trajectories to 1e-9)
+    runs, twins = run_pairs(loop.plant, {"loop": loop.controller}, loop.actuator,
+                            {"scenario": loop.scenario})
+    run, twin = runs[("loop", "scenario")], twins[("loop", "scenario")]
     metrics = loop_metrics(run, twin, loop.actuator, loop.scenario.initial_input)
     return LoopRun(run, twin, metrics)
 
 
+def _scalar_series(value: Any, length: int) -> bool:
+    try:
+        array = np.asarray(value)
+    except ValueError:  # ragged (vectors of different sizes per sample)
+        return False
+    return array.ndim == 1 and array.shape[0] == length and array.dtype != object
+
+
 def run_frame(result: LoopRun) -> pd.DataFrame:
     """The constrained trajectory with the twin's outputs and inputs as ``*_unconstrained``."""
-    frame = result.trajectory.to_dataframe()
+    run = result.trajectory
+    # only per-sample scalar diagnostics become columns (an MPC's info also holds vectors)
+    scalars = {key: value for key, value in run.info.items() if _scalar_series(value, len(run.t))}
+    frame = replace(run, info=scalars).to_dataframe()
     twin = result.unconstrained
     names = result.trajectory.names
     for i, name in enumerate(names.get("y") or [f"y{i + 1}" for i in range(twin.y.shape[1])]):

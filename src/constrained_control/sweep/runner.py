@@ -40,7 +40,7 @@ from constrained_control.config.loader import read_toml
 from constrained_control.config.sweep import SweepFile
 from constrained_control.sweep.tasks import SweepTask, plan, run_task
 
-__all__ = ["SweepOutcome", "load_sweep", "pending_tasks", "run_sweep"]
+__all__ = ["SweepOutcome", "connect", "load_sweep", "pending_tasks", "run_sweep"]
 
 RESULTS = "results"
 
@@ -109,6 +109,23 @@ def _write_plan(sweep_file: Path, tasks: list[SweepTask], folder: Path) -> None:
     os.replace(temporary, path)
 
 
+def connect(scheduler: str, timeout: float = 5.0) -> Any:
+    """A ``distributed.Client`` of the running scheduler at ``scheduler``.
+
+    Raises
+    ------
+    ConfigError
+        Nothing answers there within ``timeout`` seconds (one line, key ``--scheduler``).
+    """
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=f"{timeout}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as error:
+        raise ConfigError("--scheduler", "", f"the address of a running Dask scheduler "
+                          f"({scheduler}: {' '.join(str(error).split())})") from None
+
+
 def _cluster(client: Any, scheduler: str | None) -> tuple[Any, list[Any]]:
     """The client to use and what to close afterwards."""
     if client is not None:
@@ -116,11 +133,7 @@ def _cluster(client: Any, scheduler: str | None) -> tuple[Any, list[Any]]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        try:
-            connected = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as error:
-            raise ConfigError("--scheduler", "", f"the address of a running Dask scheduler "
-                              f"({scheduler}: {' '.join(str(error).split())})") from None
+        connected = connect(scheduler)
         return connected, [connected]
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                            dashboard_address=None)
