@@ -1491,8 +1491,16 @@ def fuzz_constructors(examples: int, seed: int, deadline: float = 5.0) -> dict[s
                                "random": {"tried": 0, "rejected": 0, "accepted": 0,
                                           "failures": []}}
     seen: set[tuple[str, str, int]] = set()
+    sites: dict[str, int] = {}
 
     def attempt(spec: _ConstructorSpec, argument: str, bad: Any) -> tuple[str, str]:
+        verdict, message, site = _attempt(spec, argument, bad)
+        if verdict == "failure":
+            key = f"{spec.name}: {site}"
+            sites[key] = sites.get(key, 0) + 1
+        return verdict, message
+
+    def _attempt(spec: _ConstructorSpec, argument: str, bad: Any) -> tuple[str, str, str]:
         kwargs = spec.valid()
         kwargs[argument] = bad
         try:
@@ -1501,14 +1509,15 @@ def fuzz_constructors(examples: int, seed: int, deadline: float = 5.0) -> dict[s
                 if spec.exercise is not None:
                     spec.exercise(built)
         except _Hang:
-            return "failure", f"hang (> {deadline} s)"
+            return "failure", f"hang (> {deadline} s)", "hang"
         except ConstrainedControlError as exc:
             named = isinstance(exc, ValueError | TypeError) and _names_argument(
                 str(exc), argument, spec.aliases.get(argument, ()))
-            return ("clear" if named else "names_other"), f"{type(exc).__name__}: {exc}"
+            return ("clear" if named else "names_other"), f"{type(exc).__name__}: {exc}", ""
         except Exception as exc:
-            return "failure", f"{type(exc).__name__} at {_site(exc)}: {exc}"
-        return "accepted", ""
+            site = _site(exc)
+            return "failure", f"{type(exc).__name__} at {site}: {exc}", site
+        return "accepted", "", ""
 
     @fixed_seed(seed)
     @settings(max_examples=examples, database=None, deadline=None, phases=(Phase.generate,),
@@ -1544,12 +1553,7 @@ def fuzz_constructors(examples: int, seed: int, deadline: float = 5.0) -> dict[s
             outcome[key].append(note)
 
     prop()
-    sites: dict[str, int] = {}
-    for note in outcome["failures"] + outcome["random"]["failures"]:
-        site = note.split(" at ", 1)[1].split(":", 2)
-        key = f"{note.split('(', 1)[0]}: {site[0]}:{site[1]}"
-        sites[key] = sites.get(key, 0) + 1
-    outcome["failure_sites"] = dict(sorted(sites.items()))
+    outcome["failure_sites"] = dict(sorted(sites.items()))  # failing calls per raising line
     outcome["distinct"] = len(seen)
     outcome["combinations"] = sum(len(_bad_values(spec, a)) for spec in specs for a in spec.kinds)
     return outcome
