@@ -680,10 +680,10 @@ class MPCProblem:
     def shift_solution(self, qp: DenseQP, solution: Any) -> FloatArray:
         """A solution of ``qp`` (condensed or sparse) shifted one sample (warm start, fallback)."""
         w = np.asarray(solution, float)
+        if not qp.n_predicted_states:
+            return self.shift_moves(w)
         nv = self.qp.n_moves
         moves = self.shift_moves(np.concatenate([w[:nv], w[qp.n_moves :]]))
-        if not qp.n_predicted_states:
-            return moves
         na = self.augmented.n_states
         states = w[nv : nv + qp.n_predicted_states]
         shifted_states = np.concatenate([states[na:], states[-na:]])

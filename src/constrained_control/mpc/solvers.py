@@ -30,6 +30,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -41,6 +42,7 @@ from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentEr
 from constrained_control.core.validation import FloatArray
 
 _INF = 1e30
+_CODES = np.array([0, 1, 3], dtype=np.int32)  # flag 0 -> free, 1 -> upper, -1 -> lower
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,7 +110,8 @@ class QPSolution:
     @property
     def success(self) -> bool:
         """True for an optimal (or, from a suboptimal backend, a feasible) finite solution."""
-        return self.status in ("optimal", "suboptimal") and bool(np.all(np.isfinite(self.x)))
+        # the sum of finite numbers is finite unless it overflows; NaN or inf propagate
+        return self.status in ("optimal", "suboptimal") and math.isfinite(float(np.sum(self.x)))
 
 
 def _flags(lam: FloatArray, tol: float = 0.0) -> np.ndarray:
@@ -185,16 +188,12 @@ class DaqpSolver(QPSolver):
         self._bl = np.concatenate([self._vlo, np.full(self.m, -np.inf)])
 
     def _sense(self, warm: WarmStart | None) -> np.ndarray:
-        sense = self._sense0.copy()
         if warm is None or not self.warm_start:
-            return sense
-        # DAQP sense bits: 1 = active, 2 = active at the lower bound.
-        for offset, flags in ((0, warm.active_bounds), (self.n, warm.active_rows)):
-            if flags is not None:
-                part = sense[offset : offset + len(flags)]
-                part[flags > 0] = 1
-                part[flags < 0] = 3
-        return sense
+            return self._sense0.copy()
+        # DAQP sense bits: 1 = active, 2 = at the lower bound; _CODES[flag] maps 0, 1, -1
+        bounds = np.zeros(self.n, np.int8) if warm.active_bounds is None else warm.active_bounds
+        rows = np.zeros(self.m, np.int8) if warm.active_rows is None else warm.active_rows
+        return np.concatenate([_CODES[bounds], _CODES[rows]])
 
     def solve(
         self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
