@@ -63,6 +63,7 @@ _ENTRIES = [
     StudyInfo("posture_stabilization", "Posture stabilization with noisy measurements and filtering (Figs 4.20-4.22, Table 4.3)", "4.4", "constrained_control.studies.posture_stabilization"),  # noqa: E501
     StudyInfo("path_following", "Receding-horizon path following with velocity scaling (Figs 4.12-4.17)", "4.3.6", "constrained_control.studies.path_following"),  # noqa: E501
     StudyInfo("reference_windup", "Reference windup: open-loop time-based vs closed-loop trajectory execution (Figs 3.2-3.4)", "3.2-3.4", "constrained_control.studies.reference_windup"),  # noqa: E501
+    StudyInfo("mission", "A mission through the whole library: plan, fused execution, obstacle, posture stabilization (Fig 3.5)", "3.4", "constrained_control.studies.mission"),  # noqa: E501
 ]
 
 STUDIES: dict[str, StudyInfo] = {entry.name: entry for entry in _ENTRIES}
