@@ -1615,6 +1615,30 @@ def run_invariant(name: str, examples: int, seed: int, *,
     return tally
 
 
+def _parts(name: str) -> list[dict[str, Any]]:
+    """How an invariant is split so that each solver or controller class gets examples.
+
+    The predictive controller's positional form (``delta_input=False``) is its own part: a
+    failure there must not hide the other parts' examples.
+    """
+    if name == "mpc_limits":
+        return [{"solvers": [solver], "delta_inputs": [delta]}
+                for solver in sorted(_SOLVERS) for delta in (True, False)]
+    if name in ("no_exception", "conformance"):
+        parts: list[dict[str, Any]] = [{"kinds": [kind], "delta_input": True}
+                                       for kind in controller_kinds()]
+        return [*parts, {"kinds": ["PredictiveController"], "delta_input": False}]
+    return [{}]
+
+
+def _merge(total: Tally, part: Tally, options: dict[str, Any]) -> None:
+    total.examples += part.examples
+    label = ", ".join(f"{k}={v[0] if isinstance(v, list) else v}" for k, v in options.items())
+    total.failures.extend(f"[{label}] {failure}" for failure in part.failures)
+    for key, value in part.counts.items():
+        total.add(key, value)
+
+
 def run_reliability(examples: int = 50, seed: int = 0, *,
                     battery: Callable[..., None] | None = None,
                     only: Sequence[str] | None = None,
@@ -1633,7 +1657,7 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
     only : sequence of str, optional
         Run these invariants only (names of :data:`INVARIANTS`, plus ``"malformed"``).
     malformed : int, optional
-        Malformed inputs to try; default ``10 * examples``.
+        Constructor calls to try (malformed and random values); default ``50 * examples``.
 
     Returns
     -------
@@ -1651,7 +1675,12 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
     tallies: dict[str, Tally] = {}
     for name in _plan(battery):
         if name in selected:
-            tallies[name] = run_invariant(name, examples, seed, battery=battery)
+            tallies[name] = Tally()
+            for options in _parts(name):
+                # the per-part count keeps every solver / controller class in the run
+                count = examples if not options else max(2, examples // 4)
+                part = run_invariant(name, count, seed, battery=battery, **options)
+                _merge(tallies[name], part, options)
     faults: dict[str, int] = {}
     lost = 0
     nonfinite: dict[str, int] = {}
@@ -1683,5 +1712,5 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
     if "malformed" in selected:
         with np.errstate(all="ignore"):
             result["malformed_inputs"] = fuzz_constructors(
-                10 * examples if malformed is None else malformed, seed)
+                50 * examples if malformed is None else malformed, seed)
     return result
