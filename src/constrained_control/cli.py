@@ -59,7 +59,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.core.errors import ConstrainedControlError, InvalidArgumentError
 from constrained_control.report.benchmarks import (
     BenchmarkOutcome,
     benchmarks_document,
@@ -400,7 +400,10 @@ def run_scenario(
     loop = _load_loop(scenario)
     folder = _out_folder(out, scenario, "run")
     with Console(stderr=True).status(f"simulating {escape(str(scenario))}"):
-        result = run_loop(loop)
+        try:
+            result = run_loop(loop)
+        except ConstrainedControlError as error:  # e.g. a loop that diverges to inf
+            raise UsageError(f"{scenario}: the loop cannot be simulated: {error}") from None
     files = write_run(result, folder, loop.document.title)
     metrics = result.metrics
     table = Table(title=loop.document.title or f"{scenario.name}")
@@ -448,8 +451,10 @@ def awbt_assistant(
     with Console(stderr=True).status(f"comparing anti-windup designs on {escape(str(scenario))}"):
         try:
             result = assistant(loop, scenario, search=search)
-        except InvalidArgumentError as error:
+        except InvalidArgumentError as error:  # ConfigError: not a statespace controller
             raise UsageError(str(error)) from None
+        except ConstrainedControlError as error:
+            raise UsageError(f"{scenario}: the designs cannot be compared: {error}") from None
     folder = _out_folder(out, scenario, "awbt")
     files = write_assistant(result, folder)
     console = Console()
