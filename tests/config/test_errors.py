@@ -138,3 +138,24 @@ def test_library_design_errors_name_the_controller(tmp_path):
     message = _message(_file(tmp_path, hanus))
     assert message.startswith("loop.toml: controller: expected a usable controller "
                               "(DesignError: Jr")
+
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "double_tank_pid.toml"
+
+
+@pytest.mark.parametrize(("old", "new", "expected"), [
+    ("Full = [0.0, 900.0]", "Full = [0.0, 900.0, 3.0]",
+     "loop.toml: awbt.windows.Full: expected a list of 2 values, got [0.0, 900.0, 3.0]"),
+    ("Full = [0.0, 900.0]", "Full = [900.0, 0.0]",
+     "loop.toml: awbt.windows.Full: expected a window (t0, t1) with t0 < t1, got (900.0, 0.0)"),
+    ("astrom_poles = [-0.05, -0.05]", "astrom_poles = [-0.05]",
+     "loop.toml: awbt.astrom_poles: expected shape (2,), got (1,)"),
+])
+def test_awbt_options_errors(tmp_path, old, new, expected):
+    from constrained_control.config.awbt import assistant
+
+    path = tmp_path / "loop.toml"
+    path.write_text(EXAMPLE.read_text().replace(old, new), encoding="utf-8")
+    with pytest.raises(ConfigError) as caught:
+        assistant(load_scenario(path), path)
+    assert str(caught.value).replace(str(path), "loop.toml") == expected

@@ -38,7 +38,8 @@ import numpy as np
 
 from constrained_control.awbt.compare import Comparison, compare, search_gain
 from constrained_control.config.build import Loop
-from constrained_control.config.errors import ConfigError
+from constrained_control.config.errors import ConfigError, from_library_error
+from constrained_control.core.errors import ConstrainedControlError
 from constrained_control.sim.experiment import rank_string
 
 __all__ = ["AssistantResult", "assistant", "write_assistant"]
@@ -81,8 +82,14 @@ def assistant(loop: Loop, file: str | Path = "<scenario>", search: bool = False
         poles = getattr(spec, "poles", None)
     sample_time = options.sample_time or loop.sample_time
     name = loop.scenario.name or "scenario"
-    comparison = compare(loop.two_dof, loop.plant, loop.actuator, {name: loop.scenario},
-                         windows=options.windows, sample_time=sample_time, astrom_poles=poles)
+    keys = list(type(options).model_fields)
+    try:
+        comparison = compare(loop.two_dof, loop.plant, loop.actuator, {name: loop.scenario},
+                             windows=options.windows, sample_time=sample_time,
+                             astrom_poles=poles)
+    except (ConstrainedControlError, ValueError) as error:
+        raise from_library_error(file, "awbt", error, keys,
+                                 aliases={"poles": "astrom_poles"}) from None
     designs = comparison.normed.drop(index="min(I)")
     rankings = {str(column): rank_string(designs[column]) for column in designs.columns}
     found: dict[str, Any] | None = None

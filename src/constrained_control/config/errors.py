@@ -15,7 +15,8 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import re
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -149,9 +150,13 @@ def _expected(error: Any, root: type[BaseModel]) -> str:
         return f"a number > {ctx.get('gt')}"
     if kind == "greater_than_equal":
         return f"a number >= {ctx.get('ge')}"
-    if kind in ("too_short", "too_long"):
-        return message.replace("Tuple should have", "a list with").replace(
-            "List should have", "a list with")
+    if kind in ("too_short", "too_long") and ctx.get("field_type") == "Tuple":
+        count = ctx.get("max_length") if kind == "too_long" else ctx.get("min_length")
+        return f"a list of {count} values"
+    if kind == "too_short":
+        return f"a list of at least {ctx.get('min_length')} values"
+    if kind == "too_long":
+        return f"a list of at most {ctx.get('max_length')} values"
     if kind == "value_error":
         return message.removeprefix("Value error, ")
     return message[:1].lower() + message[1:]
@@ -178,18 +183,23 @@ def from_validation_error(
 
 
 def from_library_error(
-    file: str | Path, section: str, error: Exception, keys: Sequence[str] = ()
+    file: str | Path, section: str, error: Exception, keys: Sequence[str] = (),
+    aliases: Mapping[str, str] | None = None,
 ) -> ConfigError:
     """A library error raised while building ``section`` as a :class:`ConfigError`.
 
     The library names the argument (``poles``, ``loads[0] value``); when it is one of the
-    section's ``keys`` the key path includes it (``controller.poles``).
+    section's ``keys`` (or renamed to one by ``aliases``) the key path includes it
+    (``controller.poles``).
     """
     argument = getattr(error, "argument", None)
     expected = getattr(error, "expected", None)
     if argument is not None and expected is not None:
         name = str(argument).replace(" value", ".value").replace(" delta_x", ".delta")
+        name = re.sub(r"\['([^']*)'\]", r".\1", name)  # windows['Full'] -> windows.Full
         head = name.split("[")[0].split(".")[0]
+        if aliases and head in aliases:  # the library's argument name for a file key
+            name, head = aliases[head] + name[len(head):], aliases[head]
         key = f"{section}.{name}" if head in keys else section
         if key == section and name != section:
             expected = f"{name}: {expected}"
