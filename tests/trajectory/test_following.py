@@ -52,8 +52,8 @@ def test_receding_horizon_execution_with_an_obstacle():
 
 
 def test_corner_hand_over_is_bumpless():
-    """At each hand-over from one corner follower to the next, the commanded (v, omega)
-    changes by no more than in the samples around it (no transient)."""
+    """At each hand-over from one corner follower to the next the commanded (v, omega) changes
+    by less than 5 mm/s and 0.01 rad/s (the errors seen by both followers are the same)."""
     plan, ex, traj = run_rh("path_based")
     v = traj.u_cmd.mean(axis=1)
     omega = (traj.u_cmd[:, 0] - traj.u_cmd[:, 1]) / B
@@ -67,5 +67,5 @@ def test_corner_hand_over_is_bumpless():
             switches.append(k + 1)
         state = new
     assert len(switches) == 3
-    for k in switches:
-        assert abs(v[k] - v[k - 1]) < 0.02 and abs(omega[k] - omega[k - 1]) < 0.1
+    for k in switches:  # measured: at most 1.0 mm/s and 3.5 mrad/s
+        assert abs(v[k] - v[k - 1]) < 0.005 and abs(omega[k] - omega[k - 1]) < 0.01

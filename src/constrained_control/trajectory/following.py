@@ -9,9 +9,11 @@ runs from the start of segment ``i`` until the robot crosses the bisector of the
 segment is a straight :class:`~constrained_control.robot.path_following.CornerPath`.
 
 The hand-over is bumpless: the new follower's first section is the old follower's second, so
-the distance and heading errors it sees are the same, and its state is seeded with the old
+the distance and heading errors it sees are the same. Its state is seeded with the old
 follower's predicted curvature and scaling plans ``Phi``, ``Gamma`` (which the corner
-prediction (4.68) uses), instead of a cold start.
+prediction (4.68) uses) instead of a cold start; this matters only when the next corner is
+already within the prediction horizon at the hand-over (on segments longer than the
+look-ahead ``N T v_des`` seeded and cold starts give the same commands).
 
 The command is ``(v, omega) = gamma (v_des, v_des phi)`` with velocity scaling (4.45); the path
 velocity profile of the plan scales it further, ``v = min(gamma, v_n(s)/v_des) v_des`` with
