@@ -360,6 +360,11 @@ class TrajectoryExecutor(Controller):
     # -- the controller contract ------------------------------------------------------------
 
     def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> ExecutorState:
+        """Start the plan at the robot's posture ``y0`` with the path speed 0.
+
+        ``u0`` is ignored: the executor starts from rest on its plan (a start from a moving
+        robot is a :class:`Replan` of a running executor, which keeps the speed).
+        """
         posture = self._measurement(y0)
         projection = self.plan.path.project(posture)
         position = projection if self.execution == "path_based" else 0.0
