@@ -232,3 +232,45 @@ def test_sweep_file_errors_name_the_key(tmp_path):
                                           r"distribution: expected one of 'normal', "
                                           r"'uniform' or 'choice', got 'gauss'"):
         load_sweep(path)
+
+
+@pytest.mark.slow  # a real Ctrl-C of the command line, then the rerun (about 15 s)
+def test_ctrl_c_then_rerun_completes_without_recomputing(tmp_path, client):
+    import re
+    import signal
+    import subprocess
+    import time
+
+    (tmp_path / "loop.toml").write_text(BASE.replace("duration = 5.0", "duration = 400.0"))
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP.format(retries=2).replace("draws = 2", "draws = 6"))
+    out = tmp_path / "out"
+    address = client.scheduler.address
+    command = [sys.executable, "-m", "constrained_control.cli", "sweep", str(path),
+               "--scheduler", address, "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list((out / "results").glob("*.parquet")):
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "interrupted" in err
+    time.sleep(1.0)  # tasks already running on the cluster may still finish and write
+    done_before = {p.name for p in (out / "results").glob("*.parquet")}
+    assert 1 <= len(done_before) < 18
+    rerun = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert rerun.returncode == 0, rerun.stderr
+    results = sorted(p.name for p in (out / "results").glob("*.parquet"))
+    assert len(results) == 18 and done_before <= set(results)
+    # (a task still running on the cluster when the command stopped may have finished since)
+    counts = re.search(r"18 tasks: (\d+) computed, (\d+) already done, 0 failed", rerun.stdout)
+    assert counts is not None, rerun.stdout
+    computed, already = int(counts.group(1)), int(counts.group(2))
+    assert computed + already == 18 and already >= len(done_before) and computed >= 1
+    # a finished result is never recomputed: its task has exactly one attempt ...
+    attempts = _attempts(out)
+    for name in done_before:
+        assert attempts.count(name.removesuffix(".parquet")) == 1
+    # ... and no file is left half-written
+    assert not list((out / "results").glob("*.tmp"))
