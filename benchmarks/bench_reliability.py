@@ -2,7 +2,8 @@
 
 Runs ``constrained_control.reliability.run_reliability`` (Hypothesis, fixed seed) with the
 conformance battery of ``tests/conformance/battery.py`` (loaded from this checkout by path)
-and prints one line per figure; ``--json FILE`` writes them in the schema of
+and the scenario and sweep files of ``examples/`` as the seeds of the file fuzzing, and
+prints one line per figure; ``--json FILE`` writes them in the schema of
 ``constrained-control bench``: ``{"benchmarks": [{"name", "case", "metric", "ours", "peers",
 "ratio_to", "note"}]}``. These are counts, not timings, so ``peers`` and ``ratio_to`` are
 empty. The script exits 1 when an invariant failed, a malformed input ended in anything but
@@ -64,6 +65,12 @@ def rows(result: dict[str, Any]) -> list[dict[str, Any]]:
             f"accepted, {len(random['failures'])} other exceptions or hangs")
         row("constructors", "failing call sites", len(malformed["failure_sites"]),
             "; ".join(f"{site} ({n})" for site, n in malformed["failure_sites"].items()))
+    files = result.get("config_files")
+    if files is not None:
+        row("scenario/sweep files", "mutated files tried", files["tried"],
+            f"{files['clear']} one-line errors naming the file and key, {files['valid']} still "
+            f"valid, {len(files['unclear'])} unclear, {len(files['failures'])} other exceptions "
+            f"or hangs")
     faults = result["faults_injected"]
     row("faults", "faults injected", faults["total"],
         ", ".join(f"{k}: {v}" for k, v in faults.items() if k != "total"))
@@ -83,7 +90,10 @@ def main() -> int:
     args = parser.parse_args()
     examples = 8 if args.quick else args.examples
     start = time.perf_counter()
-    result = run_reliability(examples, args.seed, battery=load_battery())
+    toml = sorted((ROOT / "examples").glob("*.toml"))
+    files = ([p for p in toml if "sweep" not in p.name], [p for p in toml if "sweep" in p.name])
+    result = run_reliability(examples, args.seed, battery=load_battery(),
+                             config_files=files if toml else None)
     seconds = time.perf_counter() - start
     table = rows(result)
     print(f"reliability (seed {args.seed}, {examples} examples per invariant part, "
@@ -98,9 +108,10 @@ def main() -> int:
         args.details.write_text(json.dumps(result, indent=2, default=str) + "\n",
                                 encoding="utf-8")
     malformed = result.get("malformed_inputs", {})
+    files = result.get("config_files", {})
     failed = (any(e["failures"] for e in result["invariants"].values())
               or malformed.get("failures") or malformed.get("random", {}).get("failures")
-              or result["results_lost"])
+              or files.get("failures") or files.get("unclear") or result["results_lost"])
     return 1 if failed else 0
 
 

@@ -48,6 +48,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -114,12 +115,14 @@ __all__ = [
     "PlantCase",
     "Tally",
     "controller_kinds",
+    "fuzz_config_files",
     "fuzz_constructors",
     "make_controller",
     "plant_cases",
     "random_plant",
     "run_invariant",
     "run_reliability",
+    "to_toml",
 ]
 
 INVARIANTS = (
@@ -1559,6 +1562,204 @@ def fuzz_constructors(examples: int, seed: int, deadline: float = 5.0) -> dict[s
     return outcome
 
 
+# -- bad input: scenario and sweep files --------------------------------------------------------
+def _toml_string(text: str) -> str:
+    import json
+
+    # JSON escapes are TOML basic-string escapes; DEL is not allowed raw in TOML
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+def _toml_value(value: Any) -> str:
+    import datetime
+
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, datetime.date | datetime.time):
+        return value.isoformat()
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_toml_string(str(k))} = {_toml_value(v)}"
+                               for k, v in value.items()) + "}"
+    raise TypeError(f"no TOML form for {type(value).__name__}")
+
+
+def to_toml(document: dict[str, Any]) -> str:
+    """A TOML text of ``document`` (every table inline), read back equal by ``tomllib``.
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> doc = {"plant": {"num": [1.0], "den": [1.0, 2.0]}, "title": "x"}
+    >>> tomllib.loads(to_toml(doc)) == doc
+    True
+    """
+    return "".join(f"{_toml_string(str(k))} = {_toml_value(v)}\n" for k, v in document.items())
+
+
+def _paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    out: list[tuple[Any, ...]] = []
+    items = node.items() if isinstance(node, dict) else (
+        enumerate(node) if isinstance(node, list) else ())
+    for key, child in items:
+        out.append((*prefix, key))
+        out.extend(_paths(child, (*prefix, key)))
+    return out
+
+
+def _mutate(document: dict[str, Any], path: tuple[Any, ...], action: str, value: Any
+            ) -> dict[str, Any]:
+    import copy
+
+    doc = copy.deepcopy(document)
+    parent: Any = doc
+    for key in path[:-1]:
+        parent = parent[key]
+    last = path[-1] if path else None
+    if action == "delete" and path:
+        del parent[last]
+    elif action == "replace" and path:
+        parent[last] = value
+    else:  # "add": an unknown key next to the target
+        target = parent[last] if path and isinstance(parent[last], dict) else (
+            parent if isinstance(parent, dict) else doc)
+        target["unexpected_key"] = value
+    return doc
+
+
+def _toml_junk() -> Any:
+    import datetime
+
+    from hypothesis import strategies as st
+
+    leaves = (st.booleans() | st.integers(-10**18, 10**18) | st.floats()
+              | st.text(max_size=6) | st.just(datetime.date(2000, 1, 1))
+              | st.sampled_from([0, -1, 0.0, -1.0, 1e300, "", "pid", "mpc", "gaussian"]))
+    return st.recursive(leaves, lambda children: (
+        st.lists(children, max_size=4)
+        | st.dictionaries(st.text(max_size=4), children, max_size=3)), max_leaves=6)
+
+
+def fuzz_config_files(examples: int, seed: int, scenario_files: Sequence[str | Path],
+                      sweep_files: Sequence[str | Path] = (), deadline: float = 10.0
+                      ) -> dict[str, Any]:
+    """Mutate scenario and sweep files; every bad file must give one clear ``ConfigError``.
+
+    Each example takes one of the given files (TOML), and deletes a key, replaces a value by
+    a random TOML value (strings, huge integers, NaN, inf, dates, nested arrays and tables),
+    adds an unknown key, truncates the text or inserts random bytes. The file is then read the
+    way the command line reads it (``load_scenario``; ``load_sweep`` and ``plan`` for a sweep
+    file, with the sweep's base file next to it). The outcome must be a loop (the mutation
+    was valid) or a :class:`~constrained_control.config.errors.ConfigError` whose message is
+    one line ``FILE: KEY: expected ...`` (what ``constrained-control`` prints before exiting
+    with status 2); any other exception, a multi-line message or a call longer than
+    ``deadline`` seconds is a failure.
+
+    Returns
+    -------
+    dict
+        ``tried``, ``valid`` (mutations that were still a valid file), ``clear`` (one-line
+        ConfigError naming the file), ``unclear`` (ConfigError, but not in that form: list),
+        ``failures`` (another exception or a hang: list), ``per_file`` counts.
+    """
+    import shutil
+    import tempfile
+    import tomllib
+
+    from hypothesis import HealthCheck, Phase, given, settings
+    from hypothesis import seed as fixed_seed
+    from hypothesis import strategies as st
+
+    from constrained_control.config import ConfigError, load_scenario
+    from constrained_control.sweep import load_sweep, plan
+
+    files = [(Path(f), "scenario") for f in scenario_files] + [
+        (Path(f), "sweep") for f in sweep_files]
+    documents = [tomllib.loads(path.read_text(encoding="utf-8")) for path, _ in files]
+    outcome: dict[str, Any] = {"tried": 0, "valid": 0, "clear": 0, "unclear": [],
+                               "failures": [], "per_file": {}}
+    folder = Path(tempfile.mkdtemp(prefix="cc-config-fuzz-"))
+
+    def read(target: Path, kind: str) -> None:
+        if kind == "scenario":
+            load_scenario(target)
+        else:
+            plan(load_sweep(target), target)
+
+    @fixed_seed(seed)
+    @settings(max_examples=examples, database=None, deadline=None, phases=(Phase.generate,),
+              suppress_health_check=list(HealthCheck))
+    @given(st.integers(0, len(files) - 1), st.sampled_from(
+        ["delete", "replace", "replace", "add", "truncate", "garbage"]),
+        st.integers(0, 10**6), _toml_junk(), st.binary(min_size=1, max_size=8))
+    def prop(index: int, action: str, where: int, value: Any, noise: bytes) -> None:
+        source, kind = files[index]
+        document = documents[index]
+        case = folder / f"case{outcome['tried']}"
+        case.mkdir()
+        for sibling in source.parent.glob("*.toml"):  # a sweep's base file next to it
+            shutil.copy(sibling, case / sibling.name)
+        target = case / source.name
+        paths = _paths(document)
+        path = paths[where % len(paths)] if paths else ()
+        if action in ("truncate", "garbage"):
+            data = to_toml(document).encode("utf-8")
+            cut = where % max(1, len(data))
+            data = data[:cut] if action == "truncate" else data[:cut] + noise + data[cut:]
+            target.write_bytes(data)
+            label = f"{source.name}: {action} at byte {cut}"
+        else:
+            target.write_text(to_toml(_mutate(document, path, action, value)),
+                              encoding="utf-8")
+            key = ".".join(str(p) for p in path)
+            label = f"{source.name}: {action} {key}" + (
+                f" = {' '.join(repr(value).split())[:80]}" if action != "delete" else "")
+        outcome["tried"] += 1
+        counts = outcome["per_file"].setdefault(source.name, {"tried": 0, "clear": 0,
+                                                              "valid": 0})
+        counts["tried"] += 1
+        try:
+            with _deadline(deadline):
+                read(target, kind)
+        except _Hang:
+            outcome["failures"].append(f"{label} -> hang (> {deadline} s)")
+            return
+        except ConfigError as exc:
+            message = str(exc)
+            if "\n" not in message and message.startswith(f"{target}: ") and (
+                    "expected" in message):
+                outcome["clear"] += 1
+                counts["clear"] += 1
+            else:
+                outcome["unclear"].append(f"{label} -> {message[:300]!r}")
+            return
+        except Exception as exc:
+            outcome["failures"].append(
+                f"{label} -> {type(exc).__name__} at {_site(exc)}: {str(exc)[:200]}")
+            return
+        finally:
+            shutil.rmtree(case, ignore_errors=True)
+        outcome["valid"] += 1
+        counts["valid"] += 1
+
+    try:
+        prop()
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return outcome
+
+
 def _plan(battery: Callable[..., None] | None
           ) -> dict[str, tuple[Callable[[Any, Tally], None], Callable[..., Any]]]:
     plan: dict[str, tuple[Callable[[Any, Tally], None], Callable[..., Any]]] = {
@@ -1642,7 +1843,9 @@ def _merge(total: Tally, part: Tally, options: dict[str, Any]) -> None:
 def run_reliability(examples: int = 50, seed: int = 0, *,
                     battery: Callable[..., None] | None = None,
                     only: Sequence[str] | None = None,
-                    malformed: int | None = None) -> dict[str, Any]:
+                    malformed: int | None = None,
+                    config_files: tuple[Sequence[str | Path], Sequence[str | Path]] | None = None,
+                    ) -> dict[str, Any]:
     """Run the invariant checks and the constructor fuzzing; return the counts.
 
     Parameters
@@ -1658,6 +1861,9 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
         Run these invariants only (names of :data:`INVARIANTS`, plus ``"malformed"``).
     malformed : int, optional
         Constructor calls to try (malformed and random values); default ``50 * examples``.
+    config_files : (scenario files, sweep files), optional
+        Valid files to mutate for :func:`fuzz_config_files` (``10 * examples`` mutations);
+        without them the file parsers are not fuzzed.
 
     Returns
     -------
@@ -1667,7 +1873,7 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
         ``faults_injected``: per kind and ``total``; ``results_lost``; ``seed``; ``examples``;
         ``not_covered``: what this run does not exercise.
     """
-    everything = {*INVARIANTS, "malformed"}
+    everything = {*INVARIANTS, "malformed", "config_files"}
     selected = everything if only is None else set(only)
     unknown = selected - everything
     if unknown:
@@ -1693,8 +1899,8 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
             if key.startswith("nonfinite: "):
                 nonfinite[key[11:]] = nonfinite.get(key[11:], 0) + value
     not_covered = [
-        "scenario and sweep file parsers, Dask worker kills and sweep resumption "
-        "(config/ and sweep/ packages not finished)",
+        "Dask worker kills, sweep resumption and atomic reports (tested by the sweep "
+        "package's own tests)",
         "RecedingHorizonPathFollower and TrajectoryExecutor (their references are a path and "
         "a plan; they run the battery in their own tests)",
     ]
@@ -1713,4 +1919,11 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
         with np.errstate(all="ignore"):
             result["malformed_inputs"] = fuzz_constructors(
                 50 * examples if malformed is None else malformed, seed)
+    if "config_files" in selected:
+        if config_files is None:
+            not_covered.append("scenario and sweep file parsers: no files given")
+        else:
+            with np.errstate(all="ignore"):
+                result["config_files"] = fuzz_config_files(
+                    10 * examples, seed, config_files[0], config_files[1])
     return result

@@ -21,6 +21,7 @@ QUICK = {
     "kothare_forms": 10,
     "conformance": 4,  # per controller class
     "malformed": 1500,
+    "config_files": 150,
 }
 
 SLOW_FACTOR = 10

@@ -28,7 +28,9 @@ def test_malformed_constructor_input_gives_one_clear_error(slow: bool) -> None:
     outcome = fuzz_constructors(n, SEED)
     random = outcome["random"]
     assert outcome["tried"] + random["tried"] == n
-    assert outcome["tried"] > n // 6 and random["tried"] > n // 6
+    # Hypothesis does not repeat an example: at most the known malformed values are tried
+    assert outcome["tried"] > min(n // 6, outcome["combinations"] // 2)
+    assert random["tried"] > n // 6
     # never another exception type, never a hang: for the malformed and the random values
     assert _own(outcome["failures"]) == []
     assert _own(random["failures"]) == []
