@@ -20,6 +20,8 @@ The nonlinear receding-horizon controller (4.46)-(4.51)
 (:class:`~constrained_control.robot.path_following.NonlinearRecedingHorizonPathFollower`,
 CasADi/IPOPT, same criterion and weights, warm started) runs on the same turns for comparison;
 the thesis gives no numbers for it, only that on-line minimization was too slow for real time.
+It is run on the 30 and 90 degree turns: at 150 degrees IPOPT stalls on the discontinuous error
+switch (4.48) (a trial took about 1 s per sample and did not converge within 15 s).
 
 Examples
 --------
@@ -195,7 +197,9 @@ def run(quick: bool = False) -> StudyResult:
     # -- the nonlinear receding-horizon controller on the same turns ------------------------
     rows_nl = []
     runs_nl = {}
-    for degrees in ((90,) if quick else (30, 90, 150)):
+    # 30 and 90 degrees only: at 150 degrees IPOPT stalls on the step of the error switch
+    # (4.48) (about 1 s per sample and no convergence within 15 s in a trial run)
+    for degrees in ((90,) if quick else (30, 90)):
         path = CornerPath([0.0, 0.0], 0.0, math.radians(degrees))
         started = time.perf_counter()
         traj = follow(path, (-1.0, 0.0, 0.0), 15.0, nonlinear=True)
