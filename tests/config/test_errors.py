@@ -159,3 +159,14 @@ def test_awbt_options_errors(tmp_path, old, new, expected):
     with pytest.raises(ConfigError) as caught:
         assistant(load_scenario(path), path)
     assert str(caught.value).replace(str(path), "loop.toml") == expected
+
+
+@pytest.mark.parametrize(("old", "new", "expected"), [
+    ("gain = 3.0", 'gain = "3.0"', "loop.toml: controller.gain: expected a number, got '3.0'"),
+    ("lower = -1.0", 'lower = "-1"',
+     "loop.toml: actuator.lower: expected a number or a list, got '-1'"),
+    ("den = [5.0, 1.0]", 'den = [5.0, "1"]',
+     "loop.toml: plant.den[1]: expected a number, got '1'"),
+])
+def test_no_coercion_of_strings(tmp_path, old, new, expected):
+    assert _message(_file(tmp_path, replace=(old, new))) == expected

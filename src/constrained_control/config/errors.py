@@ -28,6 +28,9 @@ __all__ = ["ConfigError", "from_library_error", "from_validation_error", "key_pa
 
 # Tags of the discriminated controller union: pydantic puts the tag into the location.
 _TAGS = {"controller": ("pid", "statespace", "mpc", "gain_scheduling")}
+# Members of a plain union (``float | list[float]``) also appear in the location.
+_UNION_MEMBER = re.compile(r"^(float|int|str|bool|complex|(list|tuple|dict)\[.*\]|"
+                           r"function-\w+\[.*\]|\w+Model)$")
 
 
 class ConfigError(InvalidArgumentError):
@@ -73,6 +76,7 @@ def key_path(location: Sequence[Any]) -> str:
     parts = list(location)
     if len(parts) > 1 and parts[0] in _TAGS and parts[1] in _TAGS[parts[0]]:
         del parts[1]
+    parts = [p for p in parts if not (isinstance(p, str) and _UNION_MEMBER.match(p))]
     text = ""
     for part in parts:
         if isinstance(part, int):
@@ -132,7 +136,8 @@ def _expected(error: Any, root: type[BaseModel]) -> str:
         return "a number"
     if kind in ("int_type", "int_parsing", "int_from_float"):
         return "an integer"
-    if kind in ("complex_type", "complex_str_parsing"):
+    if kind in ("complex_type", "complex_str_parsing") or (
+            kind == "is_instance_of" and ctx.get("class") == "complex"):
         return "a number or an [re, im] pair"
     if kind in ("bool_type", "bool_parsing"):
         return "true or false"
@@ -171,12 +176,17 @@ def from_validation_error(
     errors.sort(key=lambda e: e["type"] in ("missing",))
     first = errors[0]
     key = key_path(first["loc"])
+    # the branches of a union at the same key: one message, "a number or a list"
+    branches = [e for e in errors if key_path(e["loc"]) == key]
+    errors = [e for e in errors if key_path(e["loc"]) != key] + branches[:1]
     if prefix:
         key = f"{prefix}.{key}" if key else prefix
     got = None if first["type"] in ("missing", "union_tag_not_found") else first.get("input")
     if first["type"] == "value_error":
         got = None  # model-level rules: the message says what is wrong
-    expected = _expected(first, root)
+    if isinstance(got, tuple):
+        got = list(got)  # as written in TOML (arrays are read as tuples for pairs)
+    expected = " or ".join(dict.fromkeys(_expected(e, root) for e in branches))
     if len(errors) > 1:
         expected += f" [and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''}]"
     return ConfigError(file, key, expected, got)

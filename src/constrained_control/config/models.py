@@ -52,9 +52,10 @@ PositiveTime = Annotated[float, Field(gt=0)]
 
 
 class _Strict(BaseModel):
-    """Base of every table: unknown keys are errors; numbers may be written as integers."""
+    """Base of every table: unknown keys are errors; no coercion (``"1.0"`` is not a number,
+    ``"true"`` not a boolean), except that integers serve as floats."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 # -- plant ---------------------------------------------------------------------------------------
@@ -357,6 +358,14 @@ class AwbtModel(_Strict):
     astrom_poles: list[complex] | None = None
     max_evaluations: Annotated[int, Field(ge=1)] = 60
     sample_time: PositiveTime | None = None
+
+    @field_validator("windows", mode="before")
+    @classmethod
+    def _pairs(cls, value: Any) -> Any:
+        """TOML arrays as tuples (strict mode takes no list for a tuple)."""
+        if isinstance(value, dict):
+            return {k: tuple(v) if isinstance(v, list) else v for k, v in value.items()}
+        return value
 
     @field_validator("astrom_poles", mode="before")
     @classmethod

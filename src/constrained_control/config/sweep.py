@@ -38,7 +38,7 @@ __all__ = ["DistributionModel", "MonteCarloModel", "SweepFile", "SweepOptionsMod
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class DistributionModel(_Strict):
