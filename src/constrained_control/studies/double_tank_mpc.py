@@ -46,8 +46,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from constrained_control.awbt.saturation_model import ModelledSaturationFeedback
 from constrained_control.core.actuator import Actuator
-from constrained_control.core.controller import Controller
 from constrained_control.core.timebase import Discrete
 from constrained_control.lti.statespace import StateSpace, discretize
 from constrained_control.mpc.constraints import ReferenceShaping
@@ -121,40 +121,6 @@ def disturbance_model_controller(limits: Actuator | None = None) -> PredictiveCo
     return PredictiveController(mpc, observer_poles=np.exp(np.full(3, OBSERVER_POLE * SAMPLE_TIME)))
 
 
-class MagnitudeFeedback(Controller):
-    """Feed the controller ``sat(u_cmd)`` (magnitude only) instead of the applied input.
-
-    DETAILS 1.8(c): the AWBT loop of Fig 2.27 sees the magnitude saturation but not the rate
-    saturation, which the plant still receives.
-
-    Parameters
-    ----------
-    controller : Controller
-        The wrapped controller.
-    limits : Actuator
-        Whose magnitude saturation is fed back.
-    """
-
-    def __init__(self, controller: Controller, limits: Actuator) -> None:
-        self.controller = controller
-        self.limits = limits
-        self.input_size = controller.input_size
-        self.reference_size = controller.reference_size
-        self.measurement_size = controller.measurement_size
-        self.sample_time = controller.sample_time
-        self.preview = controller.preview
-
-    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> Any:
-        return self.controller.initial_state(r0, y0, u0)
-
-    def output(self, state: Any, r: Any, y: Any) -> Any:
-        return self.controller.output(state, r, y)
-
-    def update(self, state: Any, r: Any, y: Any, u_applied: Any) -> Any:
-        fed_back = self.limits.saturate(self.controller.output(state, r, y))
-        return self.controller.update(state, r, y, fed_back)
-
-
 def closed_loop_poles(integral_weight: float = INTEGRAL_WEIGHT) -> np.ndarray:
     """Continuous-equivalent poles ``log(eig)/Ts`` of the unconstrained MPC with exact state."""
     mpc = problem(integral_weight=integral_weight).unconstrained()
@@ -193,7 +159,7 @@ def comparison(awbt_sample_time: float) -> tuple[pd.DataFrame, dict[str, Traject
     twin = simulate_unconstrained(plant, awbt["no AWBT"], experiment, record_info=False)
     for name, ctrl in awbt.items():
         for label, limits in (("magnitude", magnitude), ("magnitude + rate", both)):
-            wrapped = MagnitudeFeedback(ctrl, magnitude) if limits.has_rate_limit else ctrl
+            wrapped = ModelledSaturationFeedback(ctrl, magnitude) if limits.has_rate_limit else ctrl
             run = simulate(plant, wrapped, limits, experiment, record_info=False)
             rows[(f"AWBT {name}", label)] = _metrics(run, twin)
             runs[f"AWBT {name} {label}"] = run
