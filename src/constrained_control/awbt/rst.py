@@ -110,7 +110,7 @@ def rst_to_state_space(
     >>> c.Gy[:, 0], c.Jy[0, 0]
     (array([0. , 0.5]), np.float64(2.0))
     """
-    base = check_timebase(timebase or Continuous())
+    base = check_timebase(Continuous() if timebase is None else timebase)
     r_poly = _polynomial(R, "R")
     lead = r_poly[0]
     n = r_poly.size - 1
@@ -259,7 +259,7 @@ def pole_placement_rst(
     >>> d.R, d.S, d.T
     (array([1.]), array([2.]), array([2.]))
     """
-    base = check_timebase(timebase or Continuous())
+    base = check_timebase(Continuous() if timebase is None else timebase)
     B = _polynomial(numerator, "numerator")
     A = _polynomial(denominator, "denominator")
     B, A = B / A[0], A / A[0]

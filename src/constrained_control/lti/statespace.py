@@ -127,7 +127,7 @@ def as_statespace(system: Any, timebase: Timebase | None = None) -> StateSpace:
             raise InvalidArgumentError("system", "a tuple (A, B, C) or (A, B, C, D)", len(system))
         A, B, C = system[:3]
         D = system[3] if len(system) == 4 else None
-        return StateSpace(A, B, C, D, timebase or Continuous())
+        return StateSpace(A, B, C, D, Continuous() if timebase is None else timebase)
     try:
         import control
     except ImportError as exc:  # pragma: no cover - control is a dependency
@@ -216,6 +216,8 @@ def discretize(system: Any, sample_time: float, method: str = "zoh") -> StateSpa
     if sys.timebase.is_discrete:
         raise TimebaseError("system", "a continuous-time system", sys.timebase)
     T = as_positive(sample_time, "sample_time")
+    if not isinstance(method, str):
+        raise InvalidArgumentError("method", "'zoh' or 'tustin'", method)
     if method == "zoh":
         Ad, Bd = zoh_matrices(sys.A, sys.B, T)
         return StateSpace(Ad, Bd, sys.C, sys.D, Discrete(T))

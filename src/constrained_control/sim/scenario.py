@@ -153,7 +153,8 @@ def check_events(events: Any, name: str) -> None:
     ...     print(err)
     loads[0]: expected a pair (time, value), got (0.0,)
     """
-    if isinstance(events, str | bytes | dict) or not isinstance(events, Sequence | np.ndarray):
+    if (isinstance(events, str | bytes | dict) or not isinstance(events, Sequence | np.ndarray)
+            or (isinstance(events, np.ndarray) and events.ndim == 0)):
         raise ArgumentTypeError(name, "a sequence of (time, value) pairs", events)
     for i, event in enumerate(events):
         if (isinstance(event, str | bytes) or not isinstance(event, Sequence | np.ndarray)
