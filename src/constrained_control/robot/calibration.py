@@ -41,7 +41,7 @@ import numpy as np
 
 from constrained_control.core.errors import DimensionError, InvalidArgumentError
 from constrained_control.core.validation import FloatArray, as_matrix, as_positive, as_vector
-from constrained_control.robot.odometry import OdometryParameters, odometry_inputs
+from constrained_control.robot.odometry import OdometryParameters
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +71,14 @@ class GaussianEstimate:
         cov.setflags(write=False)
         object.__setattr__(self, "mean", mean)
         object.__setattr__(self, "covariance", cov)
+
+    @classmethod
+    def _trusted(cls, mean: FloatArray, covariance: FloatArray) -> GaussianEstimate:
+        """Construct without validation (inner loops of the filters, arrays already checked)."""
+        estimate = object.__new__(cls)
+        object.__setattr__(estimate, "mean", mean)
+        object.__setattr__(estimate, "covariance", covariance)
+        return estimate
 
     @property
     def std(self) -> FloatArray:
@@ -138,7 +146,7 @@ def joseph_update(
     x_post = x + K @ nu  # x+ = x- + K (y - h(x-))
     I_KH = np.eye(x.size) - K @ H  # I - K H
     P_post = I_KH @ P @ I_KH.T + K @ R @ K.T  # Joseph form: (I-KH) P- (I-KH)^T + K R K^T
-    return GaussianEstimate(x_post, 0.5 * (P_post + P_post.T))
+    return GaussianEstimate._trusted(x_post, 0.5 * (P_post + P_post.T))
 
 
 def wrap_angle(angle: Any) -> Any:
@@ -166,8 +174,15 @@ def _variances(value: Any, name: str, size: int) -> FloatArray:
     return matrix
 
 
+def _fast_vector(value: Any, name: str, size: int) -> FloatArray:
+    """``as_vector`` with a fast path for a right-shaped float array (filter inner loops)."""
+    if isinstance(value, np.ndarray) and value.shape == (size,) and value.dtype == float:
+        return value
+    return as_vector(value, name, size)
+
+
 def _increments(value: Any) -> FloatArray:
-    return as_vector(value, "increments", 2)
+    return _fast_vector(value, "increments", 2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -245,7 +260,7 @@ class ScalingCalibrationFilter:
         A, G = self.jacobians(estimate.mean, (d_r, d_l))
         mean = np.array([s + gamma_a * 0.5 * (kr * d_r + kl * d_l), gamma_a])  # (4.11)
         covariance = propagate_covariance(estimate.covariance, A, G, self.process_covariance)
-        return GaussianEstimate(mean, covariance)
+        return GaussianEstimate._trusted(mean, covariance)
 
     def update(self, estimate: GaussianEstimate, distance: float) -> GaussianEstimate:
         """Measurement update with the measured straight-line distance [m] (4.14)."""
@@ -353,7 +368,7 @@ class _AugmentedPostureFilter:
 
     def transition(self, mean: Any, increments: Any) -> FloatArray:
         """The augmented odometry model: (4.3) with factor-dependent inputs, constant factors."""
-        x = as_vector(mean, "mean", self.n_states)
+        x = _fast_vector(mean, "mean", self.n_states)
         u1, u2 = self.odometry(x, increments)
         phi = x[2] + u2  # (A.4) phi = x3 + u2
         nxt = x.copy()
@@ -367,11 +382,11 @@ class _AugmentedPostureFilter:
         A_aug, G_aug = self.jacobians(estimate.mean, increments)
         mean = self.transition(estimate.mean, increments)  # x- = f(x+, delta)
         covariance = propagate_covariance(estimate.covariance, A_aug, G_aug, self._Q)
-        return GaussianEstimate(mean, covariance)
+        return GaussianEstimate._trusted(mean, covariance)
 
     def update(self, estimate: GaussianEstimate, measured_posture: Any) -> GaussianEstimate:
         """Measurement update with an absolute posture fix ``(x, y, theta)`` (4.20)-(4.21)."""
-        y = as_vector(measured_posture, "measured_posture", 3)
+        y = _fast_vector(measured_posture, "measured_posture", 3)
         H = np.hstack([np.eye(3), np.zeros((3, self.n_factors))])  # (4.20) y = [I 0] z_aug + e
         innovation = y - H @ estimate.mean  # y - H x-
         innovation[2] = wrap_angle(innovation[2])  # heading difference on the circle
@@ -511,7 +526,7 @@ class AugmentedCalibrationFilter(_AugmentedPostureFilter):
 
     def jacobians(self, mean: Any, increments: Any) -> tuple[FloatArray, FloatArray]:
         """``A_aug`` (4.18) and ``G_aug`` (4.19) with the blocks of Appendix A (A.1)-(A.11)."""
-        x = as_vector(mean, "mean", 5)
+        x = _fast_vector(mean, "mean", 5)
         d_r, d_l = _increments(increments)
         x4, x5 = x[3], x[4]
         kr, ka, b = self.nominal.right_gain, self.nominal.average_gain, self.nominal.wheel_base
@@ -540,8 +555,10 @@ class AugmentedCalibrationFilter(_AugmentedPostureFilter):
                 [xi, zeta],
             ]
         )
-        A_aug = np.block([[A, F], [np.zeros((2, 3)), np.eye(2)]])  # (4.18)
-        G_aug = np.block([[G, np.zeros((3, 2))], [np.zeros((2, 2)), np.eye(2)]])  # (4.19)
+        A_aug = np.eye(5)  # (4.18) A_aug = [A F; 0 I]
+        A_aug[:3, :3], A_aug[:3, 3:] = A, F
+        G_aug = np.zeros((5, 4))  # (4.19) G_aug = [G 0; 0 I]
+        G_aug[:3, :2], G_aug[3:, 2:] = G, np.eye(2)
         return A_aug, G_aug
 
     def estimated_parameters(self, estimate: GaussianEstimate) -> OdometryParameters:
@@ -591,17 +608,15 @@ class OneStepCalibrationFilter(_AugmentedPostureFilter):
 
     def odometry(self, mean: FloatArray, increments: Any) -> tuple[float, float]:
         """``(u1, u2)`` of (4.4) with the gains and wheel base scaled by the estimated factors."""
-        scaled = OdometryParameters(
-            float(mean[3]) * self.nominal.right_gain,
-            float(mean[4]) * self.nominal.left_gain,
-            float(mean[5]) * self.nominal.wheel_base,
-        )
-        u = odometry_inputs(_increments(increments), scaled)  # (4.4)
-        return float(u[0]), float(u[1])
+        d_r, d_l = _increments(increments)
+        right = float(mean[3]) * self.nominal.right_gain * d_r  # gamma_r k_r delta_r
+        left = float(mean[4]) * self.nominal.left_gain * d_l  # gamma_l k_l delta_l
+        b = float(mean[5]) * self.nominal.wheel_base  # gamma_b b
+        return 0.5 * (right + left), 0.5 * (right - left) / b  # (4.4)
 
     def jacobians(self, mean: Any, increments: Any) -> tuple[FloatArray, FloatArray]:
         """Jacobians of the one-step model by the chain rule through ``(u1, 2 u2)``."""
-        x = as_vector(mean, "mean", 6)
+        x = _fast_vector(mean, "mean", 6)
         d_r, d_l = _increments(increments)
         kr, kl, b = self.nominal.right_gain, self.nominal.left_gain, self.nominal.wheel_base
         g_r, g_l, g_b = x[3], x[4], x[5]
@@ -617,8 +632,10 @@ class OneStepCalibrationFilter(_AugmentedPostureFilter):
         # posture rows: d/dp [x + u1 cos(phi)] with dphi/dp = d(2 u2)/dp / 2, and likewise y, theta
         cols = np.vstack([c * du1 - 0.5 * u1 * s * drot, s * du1 + 0.5 * u1 * c * drot, drot])
         A = np.array([[1.0, 0.0, -u1 * s], [0.0, 1.0, u1 * c], [0.0, 0.0, 1.0]])  # (A.1)
-        A_aug = np.block([[A, cols[:, :3]], [np.zeros((3, 3)), np.eye(3)]])
-        G_aug = np.block([[cols[:, 3:], np.zeros((3, 3))], [np.zeros((3, 2)), np.eye(3)]])
+        A_aug = np.eye(6)  # [A F; 0 I]
+        A_aug[:3, :3], A_aug[:3, 3:] = A, cols[:, :3]
+        G_aug = np.zeros((6, 5))  # [G 0; 0 I]
+        G_aug[:3, :2], G_aug[3:, 2:] = cols[:, 3:], np.eye(3)
         return A_aug, G_aug
 
     def estimated_parameters(self, estimate: GaussianEstimate) -> OdometryParameters:

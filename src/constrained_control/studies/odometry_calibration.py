@@ -203,7 +203,9 @@ def straight_run(
     eps = np.empty(n + 1)
     distance_error = np.empty(n + 1)
     path = np.empty((n + 1, 3))
-    eps[0] = relative_errors(ekf.corrected_parameters(estimate), true)["scaling"]
+    # (4.22) epsilon_a = (gamma_a k_a - k_a,true) / k_a,true
+    scale = nominal.average_gain / true.average_gain
+    eps[0] = estimate.mean[1] * scale - 1.0
     distance_error[0], path[0] = 0.0, state.posture
     for k in range(1, n + 1):
         omega = setup.speed * straight_path_curvature(posture[1], posture[2], l1, l2)  # (4.36)
@@ -214,7 +216,7 @@ def straight_run(
             fix = robot.measure_posture(state, rng)
             posture = fix.copy()
             estimate = ekf.update(estimate, float(straight_line_distance(fix, start)[0]))
-        eps[k] = relative_errors(ekf.corrected_parameters(estimate), true)["scaling"]
+        eps[k] = estimate.mean[1] * scale - 1.0  # (4.22)
         path[k] = state.posture
         distance_error[k] = estimate.mean[0] - math.hypot(*(state.posture[:2] - path[0, :2]))
     return {"epsilon_a": eps, "distance_error": distance_error,
@@ -258,15 +260,16 @@ def square_run(
         ekf = filter_class(nominal, setup.increment_variance, 0.0, R)
         initial = ekf.initial_estimate(fixes[0], np.sqrt(R), setup.factor_std)
         means, _ = ekf.run(initial, run.increments, fixes)
-        errors = [
-            relative_errors(ekf.estimated_parameters(GaussianEstimate(m, np.eye(m.size))), true)
-            for m in means
-        ]
+        # (4.22): both filters estimate k_r = gamma_r k_r (state 4) and b = gamma_b b (last)
         out[name] = {
-            "epsilon_r": np.array([e["right"] for e in errors]),
-            "epsilon_b": np.array([e["wheel_base"] for e in errors]),
+            "epsilon_r": means[:, 3] * nominal.right_gain / true.right_gain - 1.0,
+            "epsilon_b": means[:, -1] * nominal.wheel_base / true.wheel_base - 1.0,
             "posture_error": means[:, :3] - run.posture,
         }
+        final = relative_errors(
+            ekf.estimated_parameters(GaussianEstimate(means[-1], np.eye(means.shape[1]))), true)
+        if abs(final["right"] - out[name]["epsilon_r"][-1]) > 1e-12:
+            raise RuntimeError("epsilon_r bookkeeping disagrees with estimated_parameters")
     return out
 
 
