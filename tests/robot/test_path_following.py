@@ -123,3 +123,15 @@ def test_nonlinear_rh_linearizes_to_the_linear_rh_law():
     phi_nl = nonlinear.solve(nonlinear.initial_state([0.0], posture), posture)
     phi_lin = linear._plan(linear.initial_state([0.0], posture), posture)["phi"]
     np.testing.assert_allclose(phi_nl, phi_lin, rtol=0.02, atol=1e-4)
+
+
+@pytest.mark.parametrize("nonlinear", [False, True])
+def test_followers_pass_the_conformance_battery(nonlinear):
+    from constrained_control.robot.path_following import NonlinearRecedingHorizonPathFollower
+    from tests.conformance.battery import check_controller
+
+    path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
+    kind = NonlinearRecedingHorizonPathFollower if nonlinear else RecedingHorizonPathFollower
+    # no bumpless start: the followers compute (v, omega) from the posture alone
+    check_controller(lambda: kind(path, 0.2, LIMITS, horizon=15), [0.0], [-0.6, 0.1, 0.05],
+                     [0.1, 0.2], bumpless=False)
