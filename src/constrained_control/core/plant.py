@@ -38,6 +38,12 @@ from constrained_control.core.validation import FloatArray, as_positive, as_vect
 from constrained_control.lti.statespace import StateSpace, as_statespace, zoh_matrices
 
 
+# Largest state, input or output count (and RK4 substeps) of a NonlinearPlant: a bound far
+# beyond any plant the Python-level integrator can step, so that a huge count is an error
+# rather than a call that never returns.
+_LARGEST_COUNT = 10**6
+
+
 class Plant:
     """Common interface of plants used by the simulator.
 
@@ -235,6 +241,8 @@ class NonlinearPlant(Plant):
             if (not isinstance(value, numbers.Real) or not math.isfinite(value)
                     or int(value) != value or value < (1 if name == "substeps" else 0)):
                 raise InvalidArgumentError(name, "a non-negative integer", value)
+            if value > _LARGEST_COUNT:  # e.g. 4e15: the default names alone would never finish
+                raise InvalidArgumentError(name, f"at most {_LARGEST_COUNT}", value)
         self.f, self.h = f, h
         self.n_states, self.n_inputs, self.n_outputs = int(n_states), int(n_inputs), int(n_outputs)
         self.timebase = check_timebase(Continuous() if timebase is None else timebase)
