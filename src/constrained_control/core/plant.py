@@ -37,7 +37,6 @@ from constrained_control.core.timebase import Continuous, Discrete, Timebase, ch
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
 from constrained_control.lti.statespace import StateSpace, as_statespace, zoh_matrices
 
-
 # Largest state, input or output count (and RK4 substeps) of a NonlinearPlant: a bound far
 # beyond any plant the Python-level integrator can step, so that a huge count is an error
 # rather than a call that never returns.
