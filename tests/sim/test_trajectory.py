@@ -21,8 +21,17 @@ def test_to_dataframe_holds_every_signal_with_names():
     np.testing.assert_array_equal(frame["pump"], run.u_applied[:, 0])
     np.testing.assert_array_equal(frame["upper level"], run.x[:, 0])
     assert len(frame) == 200
-    assert "controller_state" not in frame  # 2-D info stays in Trajectory.info
-    assert run.info["controller_state"].shape == (200, 2)
+    # vector diagnostics become one column per entry
+    np.testing.assert_array_equal(frame["controller_state[1]"], run.info["controller_state"][:, 1])
+
+
+def test_to_dataframe_keeps_ragged_diagnostics_out():
+    run, _ = _runs()
+    run.info["active_set"] = [list(range(k % 3)) for k in range(len(run.t))]
+    run.info["status"] = ["ok"] * len(run.t)
+    frame = run.to_dataframe()
+    assert "active_set" not in frame
+    assert list(frame["status"][:2]) == ["ok", "ok"]
 
 
 def test_plot_draws_the_data_and_the_limits():

@@ -74,7 +74,11 @@ class Trajectory:
         )
 
     def to_dataframe(self) -> pd.DataFrame:
-        """All signals as columns of one data frame indexed by sample."""
+        """All signals as columns of one data frame indexed by sample.
+
+        Scalar diagnostics of ``info`` become columns, vector ones a column per entry
+        (``name[j]``); other diagnostics stay in :attr:`info`.
+        """
         columns: dict[str, Any] = {"t": self.t}
         for i in range(self.r.shape[1]):
             columns[f"r{i + 1}"] = self.r[:, i]
@@ -87,9 +91,19 @@ class Trajectory:
             columns[f"{name}_cmd"] = self.u_cmd[:, i]
             columns[name] = self.u_applied[:, i]
         for key, value in self.info.items():
-            array = np.asarray(value)
-            if array.ndim == 1 and array.shape[0] == len(self.t) and array.dtype != object:
+            # per-sample diagnostics: scalars become a column, vectors one column per entry;
+            # anything else (ragged lists, strings per sample of other shapes) stays in info
+            try:
+                array = np.asarray(value)
+            except ValueError:
+                continue
+            if array.dtype == object or array.ndim == 0 or array.shape[0] != len(self.t):
+                continue
+            if array.ndim == 1:
                 columns[key] = array
+            elif array.ndim == 2:
+                for j in range(array.shape[1]):
+                    columns[f"{key}[{j}]"] = array[:, j]
         return pd.DataFrame(columns)
 
     def plot(self, unconstrained: Trajectory | None = None, axes: Any = None) -> Any:
