@@ -351,6 +351,15 @@ class RecedingHorizonPathFollower(Controller):
         return int(np.argmax(past)) + 1 if np.any(past) else self.horizon
 
     def _plan(self, state: FollowerState, posture: FloatArray) -> dict[str, Any]:
+        # memoized on (state, posture): output and then update on one sample plan once
+        cached = getattr(self, "_last", None)
+        if cached is not None and cached[0] is state and np.array_equal(cached[1], posture):
+            return dict(cached[2])
+        plan = self._compute_plan(state, posture)
+        self._last = (state, np.array(posture), plan)
+        return dict(plan)
+
+    def _compute_plan(self, state: FollowerState, posture: FloatArray) -> dict[str, Any]:
         section = state.section
         if section == 0 and self.path.sections == 2:
             s0, d0, _ = self.path.frame_errors(posture, 0)
