@@ -112,6 +112,7 @@ from constrained_control.sim.simulator import simulate, simulate_unconstrained
 
 __all__ = [
     "INVARIANTS",
+    "NOT_VECTOR_REFERENCE",
     "PlantCase",
     "Tally",
     "controller_kinds",
@@ -135,6 +136,10 @@ INVARIANTS = (
     "kothare_forms",
     "conformance",
 )
+
+#: Controllers whose reference is a path or a plan (they run the battery in their own tests).
+NOT_VECTOR_REFERENCE = ("RecedingHorizonPathFollower", "NonlinearRecedingHorizonPathFollower",
+                        "TrajectoryExecutor", "FusedExecutor")
 
 #: Relative tolerance of the "identical" comparisons (the issue's 1e-9).
 TOLERANCE = 1e-9
@@ -687,25 +692,25 @@ def make_controller(kind: str, plant: PlantCase, seed: int, sample_time: float =
         other = BackCalculationPID(_pid_settings(rng, dt))
         switcher = Switcher([loop, other], schedule=[(dt * int(rng.integers(1, 10)), 1)])
         return BuiltController(switcher, _random_actuator(rng, 1, True))
-    if kind == "MagnitudeFeedback":
-        from constrained_control.studies.double_tank_mpc import MagnitudeFeedback
+    if kind == "ModelledSaturationFeedback":
+        from constrained_control.awbt.saturation_model import ModelledSaturationFeedback
 
-        inner = make_controller("PredictiveController", plant, seed, sample_time,
-                                delta_input=delta_input)
-        return BuiltController(MagnitudeFeedback(inner.controller, inner.actuator),
-                               inner.actuator, bumpless=False)
+        inner_kind = ("StateSpaceController", "PIDController",
+                      "PredictiveController")[int(rng.integers(3))]
+        inner = make_controller(inner_kind, plant, seed, sample_time, delta_input=delta_input)
+        return BuiltController(ModelledSaturationFeedback(inner.controller, inner.actuator),
+                               inner.actuator, bumpless=inner.bumpless)
     raise ValueError(f"unknown controller kind {kind!r}")
 
 
 def controller_kinds() -> tuple[str, ...]:
-    """The controller classes :func:`make_controller` builds: every library controller but the
-    path follower (``robot/path_following.py``) and the trajectory executor
-    (``trajectory/execution.py``), whose references are paths and plans, not vectors."""
+    """The controller classes :func:`make_controller` builds: every library controller but
+    those whose reference is a path or a plan, not a vector (:data:`NOT_VECTOR_REFERENCE`)."""
     return ("StaticGain", "LinearLawController", "StateSpaceController", "KothareController",
             "GeneralizedConditioningController", "PIDController", "BackCalculationPID",
             "StopIntegrationPID", "ConditionalIntegrationPID", "IncrementalPID",
             "GainSchedulingController", "RescalingController", "PredictiveController",
-            "RSTController", "TrackingLoop", "Switcher", "MagnitudeFeedback")
+            "RSTController", "TrackingLoop", "Switcher", "ModelledSaturationFeedback")
 
 
 def _reference_filter_controller(plant: PlantCase, rng: np.random.Generator
@@ -1901,8 +1906,8 @@ def run_reliability(examples: int = 50, seed: int = 0, *,
     not_covered = [
         "Dask worker kills, sweep resumption and atomic reports (tested by the sweep "
         "package's own tests)",
-        "RecedingHorizonPathFollower and TrajectoryExecutor (their references are a path and "
-        "a plan; they run the battery in their own tests)",
+        f"{', '.join(NOT_VECTOR_REFERENCE)} (their references are paths and plans; they run "
+        "the battery in their own tests)",
     ]
     if battery is None and "conformance" in selected:
         not_covered.append("conformance: no battery given")

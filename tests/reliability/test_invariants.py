@@ -21,9 +21,8 @@ from constrained_control.reliability import controller_kinds, run_invariant
 from tests.conformance.battery import check_controller
 from tests.reliability.counts import SEED, assert_clean, count, examples
 
-# Positional (delta_input=False) predictive control with several inputs raises (see
-# test_known_bug_positional_mimo_mpc); the properties run the Delta-u form until it is fixed.
-DELTA_U_ONLY = {"delta_inputs": [True]}
+# Both formulations of the predictive controller: Delta-u and positional.
+BOTH_FORMS: dict[str, list[bool]] = {"delta_inputs": [True, False]}
 
 
 SOLVERS = ("daqp", "osqp", "raising", "flaky", "garbage", "wrong_shape", "capped_daqp",
@@ -37,7 +36,7 @@ FAULT = {"raising": "solver raised", "flaky": "solver raised", "garbage": "solve
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_mpc_command_respects_the_actuator_under_faults(solver: str, slow: bool) -> None:
     n = max(4, examples("mpc_limits", slow) // len(SOLVERS))
-    tally = run_invariant("mpc_limits", n, SEED, solvers=[solver], **DELTA_U_ONLY)
+    tally = run_invariant("mpc_limits", n, SEED, solvers=[solver], **BOTH_FORMS)
     assert_clean(tally, f"mpc_limits {solver}", n)
     assert tally.counts.get("results lost", 0) == 0
     if solver in FAULT:
@@ -59,28 +58,43 @@ def test_mpc_positional_siso_respects_the_actuator() -> None:
     assert tally.counts["samples"] == 4 * 25
 
 
-@pytest.mark.xfail(reason="bug: PredictiveController._parameters writes u(k-1) into an empty "
-                          "slice when delta_input=False and there are several inputs "
-                          "(ValueError: could not broadcast); reported to the MPC owner",
-                   strict=False)
-def test_known_bug_positional_mimo_mpc() -> None:
-    model = StateSpace(0.9 * np.eye(2), np.eye(2), np.eye(2), None, Discrete(0.1))
-    ctrl = PredictiveController(MPCProblem(model, 5, delta_input=False,
-                                           actuator=Actuator([-1, -1], [1, 1])))
-    state = ctrl.initial_state([1.0, 0.0], [0.0, 0.0])
-    u = ctrl.output(state, [1.0, 0.0], [0.0, 0.0])
-    assert np.all(np.abs(u) <= 1.0)
+def test_positional_mimo_mpc_equals_its_decoupled_siso_controllers() -> None:
+    """Regression: positional (delta_input=False) MPC with two inputs raised at the first
+    sample (u(k-1) written into the empty input-memory slice). On a diagonal plant with
+    diagonal weights it must give the two SISO controllers' commands."""
+    def problem(A, B, C, lower, upper):  # type: ignore[no-untyped-def]
+        model = StateSpace(A, B, C, None, Discrete(0.1))
+        return MPCProblem(model, 6, delta_input=False, input_weight=0.1,
+                          actuator=Actuator(lower, upper, rate_upper=np.full(len(lower), 3.0)))
+
+    mimo = PredictiveController(problem(np.diag([0.9, 0.7]), np.diag([0.5, 1.0]), np.eye(2),
+                                        [-1.0, -0.5], [1.0, 0.5]), observer_gain=0.5 * np.eye(2))
+    sisos = [PredictiveController(problem([[a]], [[b]], [[1.0]], [lo], [hi]),
+                                  observer_gain=[[0.5]])
+             for a, b, lo, hi in ((0.9, 0.5, -1.0, 1.0), (0.7, 1.0, -0.5, 0.5))]
+    r, y = np.array([2.0, -0.3]), np.array([0.1, 0.2])
+    state = mimo.initial_state(r, y)
+    states = [c.initial_state(r[i : i + 1], y[i : i + 1]) for i, c in enumerate(sisos)]
+    for _ in range(5):
+        u = mimo.output(state, r, y)
+        parts = [c.output(s, r[i : i + 1], y[i : i + 1]) for i, (c, s) in
+                 enumerate(zip(sisos, states, strict=True))]
+        np.testing.assert_allclose(u, np.concatenate(parts), atol=1e-7)
+        state = mimo.update(state, r, y, u)
+        states = [c.update(s, r[i : i + 1], y[i : i + 1], u[i : i + 1]) for i, (c, s) in
+                  enumerate(zip(sisos, states, strict=True))]
+        y = 0.8 * y + 0.1 * u
 
 
 @pytest.mark.parametrize("slow", [False, pytest.param(True, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("kind", controller_kinds())
 def test_no_exception_escapes_a_controller(kind: str, slow: bool) -> None:
-    tally = run_invariant("no_exception", examples("no_exception", slow), SEED, kinds=[kind],
-                          delta_input=True)
+    tally = run_invariant("no_exception", examples("no_exception", slow), SEED, kinds=[kind])
     assert_clean(tally, f"no_exception {kind}", examples("no_exception", slow))
     behaviours = [k for k in tally.counts if k.startswith(f"nonfinite: {kind}:")]
-    assert len(behaviours) == 1, behaviours  # the same behaviour every time (deterministic)
-    if kind in ("PredictiveController", "MagnitudeFeedback"):
+    if kind != "ModelledSaturationFeedback":  # the wrapper behaves as the controller it wraps
+        assert len(behaviours) == 1, behaviours  # the same behaviour for every instance
+    if kind == "PredictiveController":
         # the documented clause 6 of docs/infeasibility.md: the last input is held
         assert behaviours[0].endswith("finite command") and "non-finite" not in behaviours[0]
 
@@ -122,7 +136,7 @@ def test_every_table_2_2_scheme_equals_its_kothare_form(slow: bool) -> None:
 @pytest.mark.parametrize("kind", controller_kinds())
 def test_every_controller_passes_the_conformance_battery(kind: str, slow: bool) -> None:
     tally = run_invariant("conformance", examples("conformance", slow), SEED,
-                          battery=check_controller, kinds=[kind], delta_input=True)
+                          battery=check_controller, kinds=[kind])
     assert_clean(tally, f"conformance {kind}", examples("conformance", slow))
 
 
@@ -130,10 +144,9 @@ def test_the_kinds_cover_every_library_controller() -> None:
     from tests.conformance.test_contract import _library_controllers
 
     names = {cls.__name__ for cls in _library_controllers()}
-    # the path follower's and the trajectory executor's references are a path and a plan,
+    # the path followers' and the trajectory executors' references are paths and plans,
     # not vectors: they run the battery in their own tests
-    assert names - set(controller_kinds()) <= {"RecedingHorizonPathFollower",
-                                               "TrajectoryExecutor"}
+    assert names - set(controller_kinds()) <= set(reliability.NOT_VECTOR_REFERENCE)
 
 
 # -- the checks have teeth: a broken implementation is caught --------------------------------
@@ -146,7 +159,7 @@ def test_a_leaky_rate_limiter_is_caught(monkeypatch: pytest.MonkeyPatch) -> None
 
 def test_an_unprojected_mpc_command_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(PredictiveController, "_project", lambda self, u, u_prev: u)
-    tally = run_invariant("mpc_limits", 20, SEED, solvers=["garbage"], **DELTA_U_ONLY)
+    tally = run_invariant("mpc_limits", 20, SEED, solvers=["garbage"], **BOTH_FORMS)
     assert tally.failures and "outside the limits" in tally.failures[0]
 
 

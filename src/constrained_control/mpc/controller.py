@@ -335,7 +335,8 @@ class PredictiveController(Controller):
         p = np.empty(self.problem.n_parameters)
         p[:n] = x
         p[n : n + nz] = z
-        p[n + nz : n + nz + nm] = u_prev
+        if nm:  # the input memory of the Delta-u form (empty in the positional form)
+            p[n + nz : n + nz + nm] = u_prev
         start = n + nz + nm
         p[start : start + m] = u_prev
         end = p.size - self.problem.n_filter_states
