@@ -13,14 +13,6 @@ import pytest
 from constrained_control.reliability import fuzz_constructors, run_reliability
 from tests.reliability.counts import SEED, examples
 
-# Constructors of the MPC package, which was being changed while this was written: their
-# malformed-input failures are listed in docs/reliability.md and reported to the owner.
-PENDING = ("MPCProblem", "PredictiveController")
-
-
-def _own(entries: list[str]) -> list[str]:
-    return [e for e in entries if not e.startswith(PENDING)]
-
 
 @pytest.mark.parametrize("slow", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_malformed_constructor_input_gives_one_clear_error(slow: bool) -> None:
@@ -32,15 +24,14 @@ def test_malformed_constructor_input_gives_one_clear_error(slow: bool) -> None:
     assert outcome["tried"] > min(n // 6, outcome["combinations"] // 2)
     assert random["tried"] > n // 6
     # never another exception type, never a hang: for the malformed and the random values
-    assert _own(outcome["failures"]) == []
-    assert _own(random["failures"]) == []
+    assert outcome["failures"] == []
+    assert random["failures"] == []
     # the error names the malformed argument, and no malformed value is accepted
-    assert _own(outcome["names_other"]) == []
-    assert _own(outcome["accepted"]) == []
+    assert outcome["names_other"] == []
+    assert outcome["accepted"] == []
     assert len(outcome["per_constructor"]) == 20  # every constructor was exercised
     for name, counts in outcome["per_constructor"].items():
-        if not name.startswith(PENDING):
-            assert counts["clear"] == counts["tried"], (name, counts)
+        assert counts["clear"] == counts["tried"], (name, counts)
 
 
 def test_a_hang_is_reported_not_waited_for(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -56,7 +56,7 @@ import numpy as np
 import scipy.linalg
 
 from constrained_control.core.controller import Controller
-from constrained_control.core.errors import ArgumentTypeError, DimensionError
+from constrained_control.core.errors import ArgumentTypeError, DimensionError, InvalidArgumentError
 from constrained_control.core.validation import FloatArray, as_matrix
 from constrained_control.mpc.problem import DenseQP, MPCProblem
 from constrained_control.mpc.solvers import QPSolution, QPSolver, WarmStart, make_solver
@@ -119,6 +119,39 @@ def _kalman_gain(A: FloatArray, C: FloatArray, process: FloatArray, noise: Float
     # L = P C' (C P C' + R)^-1.
     P = scipy.linalg.solve_discrete_are(A.T, C.T, process, noise)
     return P @ C.T @ np.linalg.inv(C @ P @ C.T + noise)
+
+
+def _check_poles(poles: Any) -> np.ndarray:
+    # finite numbers, complex ones in conjugate pairs (a real estimator gain)
+    try:
+        values = np.atleast_1d(np.asarray(poles, dtype=complex))
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError("observer_poles", "real or complex numbers", poles) from exc
+    if values.ndim != 1 or not np.all(np.isfinite(values)):
+        raise InvalidArgumentError("observer_poles", "a vector of finite poles", poles)
+    if not np.allclose(np.sort_complex(values), np.sort_complex(values.conj())):
+        raise InvalidArgumentError("observer_poles", "complex poles in conjugate pairs", poles)
+    return values if np.any(values.imag) else values.real
+
+
+def _covariance(value: Any, name: str, size: int, definite: bool) -> FloatArray:
+    # scalar (times I) or (size, size) matrix; symmetric positive (semi)definite
+    try:
+        scalar = np.ndim(value) == 0
+    except ValueError as exc:  # a ragged nesting
+        raise ArgumentTypeError(name, "a number or a covariance matrix", value) from exc
+    if scalar:
+        try:
+            value = np.eye(size) * float(value)
+        except (TypeError, ValueError) as exc:
+            raise ArgumentTypeError(name, "a number or a covariance matrix", value) from exc
+    matrix = as_matrix(value, name, size, size)
+    eigenvalues = np.linalg.eigvalsh((matrix + matrix.T) / 2)
+    if not np.allclose(matrix, matrix.T) or np.min(eigenvalues) < (1e-12 if definite else -1e-12):
+        raise InvalidArgumentError(
+            name, "a symmetric positive " + ("definite" if definite else "semidefinite")
+            + " covariance", value)
+    return matrix
 
 
 def _placed_gain(A: FloatArray, C: FloatArray, poles: Any) -> Any:
@@ -188,17 +221,14 @@ class PredictiveController(Controller):
         if observer_gain is not None:
             self.observer_gain = as_matrix(observer_gain, "observer_gain", n, p)
         elif observer_poles is not None:
-            poles = np.atleast_1d(observer_poles)
+            poles = _check_poles(observer_poles)
             if poles.size != n:
                 raise DimensionError("observer_poles", f"({n},)", poles.shape)
             self.observer_gain = _placed_gain(self._A, self._C, poles)
         else:
-            W = np.eye(n) * process_noise if np.ndim(process_noise) == 0 else process_noise
-            V = measurement_noise
-            if np.ndim(V) == 0:
-                V = np.eye(p) * measurement_noise
-            self.observer_gain = _kalman_gain(self._A, self._C, as_matrix(W, "process_noise", n, n),
-                                              as_matrix(V, "measurement_noise", p, p))
+            W = _covariance(process_noise, "process_noise", n, definite=False)
+            V = _covariance(measurement_noise, "measurement_noise", p, definite=True)
+            self.observer_gain = _kalman_gain(self._A, self._C, W, V)
         sparse = isinstance(solver, str) and solver == "osqp-sparse"
         self._qp: DenseQP = problem.sparse_qp if sparse else problem.qp
         self._soft_qp: DenseQP | None = (

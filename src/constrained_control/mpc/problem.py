@@ -39,6 +39,9 @@ Examples
 
 from __future__ import annotations
 
+import math
+import numbers
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,7 +50,7 @@ import numpy as np
 from constrained_control.core.actuator import Actuator
 from constrained_control.core.errors import ArgumentTypeError, DimensionError, InvalidArgumentError
 from constrained_control.core.timebase import Discrete
-from constrained_control.core.validation import FloatArray, as_matrix
+from constrained_control.core.validation import FloatArray, as_matrix, as_positive
 from constrained_control.lti.statespace import StateSpace, as_statespace, discretize
 from constrained_control.mpc.constraints import (
     CombinedInputConstraint,
@@ -70,7 +73,10 @@ _CONSTRAINT_TYPES = (InputLimits, OutputLimits, ReferenceShaping, CombinedInputC
 
 
 def _weight(value: Any, name: str, size: int) -> FloatArray:
-    array = np.asarray(value, dtype=float)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError(name, "a number, a vector or a matrix of weights", value) from exc
     if array.ndim == 0:
         array = np.eye(size) * float(array)
     elif array.ndim == 1:
@@ -242,6 +248,17 @@ class MPCProblem:
         input_filter: Any = None,
         filtered_input_weight: Any = 1.0,
     ) -> None:
+        for name, count in (("horizon", horizon), ("control_horizon", control_horizon),
+                            ("first", first)):
+            if count is None and name == "control_horizon":
+                continue  # the default N2 - 1
+            if (isinstance(count, bool) or not isinstance(count, numbers.Real)
+                    or not math.isfinite(count) or int(count) != count):
+                raise InvalidArgumentError(name, "an integer", count)
+        if sample_time is not None:
+            as_positive(sample_time, "sample_time")
+        if isinstance(constraints, str | bytes) or not isinstance(constraints, Iterable):
+            raise ArgumentTypeError("constraints", "a sequence of constraints", constraints)
         self._settings = {
             "model": model, "horizon": horizon, "control_horizon": control_horizon,
             "first": first, "sample_time": sample_time, "output_weight": output_weight,
@@ -250,7 +267,10 @@ class MPCProblem:
             "preview": preview, "input_filter": input_filter,
             "filtered_input_weight": filtered_input_weight,
         }
-        sys = model if isinstance(model, StateSpace) else as_statespace(model)
+        try:
+            sys = model if isinstance(model, StateSpace) else as_statespace(model)
+        except ArgumentTypeError as exc:
+            raise ArgumentTypeError("model", exc.expected, model) from exc
         if not sys.timebase.is_discrete:
             if sample_time is None:
                 raise InvalidArgumentError("sample_time", "a sample time for a continuous model")
