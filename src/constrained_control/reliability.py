@@ -533,6 +533,11 @@ def _check_mpc_limits(case: dict[str, Any], tally: Tally) -> None:
             held = actuator.rate_bounds(run.u_applied[k - 1], dt)
             expected = np.clip(run.u_applied[k - 1], *held)
             _close(command, expected, f"sample {k}: held command")
+    if case["outputs"] == "infeasible" and case["solver"] in ("daqp", "osqp"):
+        # clause 2: the hard output constraint cannot hold, the softened QP is solved instead
+        softened = np.asarray(run.info.get("softened", []), dtype=bool)
+        assert np.any(softened), "infeasible output constraints were never softened"
+        tally.add("softened runs")
     tally.add("samples", len(run.t))
 
 
