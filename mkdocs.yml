@@ -14,6 +14,10 @@ nav:
       - Infeasibility policy: infeasibility.md
       - Nonlinear methods: nonlinear.md
       - Robot: robot.md
+      - Trajectory control: trajectory.md
+      - Scenario files: scenarios.md
+      - Sweeps: sweeps.md
+      - Reliability: reliability.md
       - Command line: cli.md
       - Report: report.md
   - API reference:
@@ -23,6 +27,10 @@ nav:
       - Predictive control: api/mpc.md
       - Nonlinear: api/nonlinear.md
       - Robot: api/robot.md
+      - Trajectory: api/trajectory.md
+      - Scenario files: api/config.md
+      - Sweeps: api/sweep.md
+      - Reliability: api/reliability.md
       - Studies: api/studies.md
 plugins:
   - search

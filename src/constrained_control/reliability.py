@@ -776,6 +776,17 @@ def _check_no_exception(case: tuple[str, PlantCase, int, bool | None], tally: Ta
     except Exception as exc:  # an undocumented failure mode, reported
         behaviour = f"raises {type(exc).__name__} (not a library error)"
     tally.add(f"nonfinite: {kind}: {behaviour}")
+    if not getattr(ctrl, "handles_missing_samples", False):
+        # core/controller.py: a missing sample gives an all-NaN command (the actuator holds
+        # the previous input) and leaves the state unchanged, so the next sample is unharmed
+        u = ctrl.output(state, r, y)
+        inner = getattr(ctrl, "controller", None)
+        if not getattr(inner, "handles_missing_samples", False):
+            assert np.all(np.isnan(u)), f"{kind}: missing sample gave {u}, not NaN"
+        after = ctrl.update(state, r, y, np.zeros(ctrl.input_size))
+        y_ok = _signal(rng, y_shape)
+        _close(ctrl.output(after, r, y_ok), ctrl.output(state, r, y_ok),
+               f"{kind}: state changed by a missing sample")
     if isinstance(ctrl, PredictiveController):
         # docs/infeasibility.md clause 6: hold the last applied input, status "held"
         u_prev = np.asarray(state.u_prev)

@@ -86,8 +86,15 @@ def check_controller(
         y_k = np.asarray(y, dtype=float) + 0.01 * rng.standard_normal(again.measurement_size)
         np.testing.assert_array_equal(again.output(state, r, y_k), outputs[k])
         state = again.update(state, r, y_k, np.asarray(u_far, dtype=float))
-    # applied input different from command changes the future (the controller learns it),
-    # or at least is accepted without error
+    # a missing sample (non-finite measurement) never poisons the controller (core/controller.py)
+    y_missing = np.full(again.measurement_size, np.nan)
+    u_missing = again.output(state, r, y_missing)
+    assert np.shape(u_missing) == (n_u,)
+    assert np.all(np.isnan(u_missing)) or np.all(np.isfinite(u_missing)), u_missing
+    after = again.update(state, r, y_missing, np.asarray(u_far, dtype=float))
+    after = again.update(after, r, y, np.full(n_u, np.nan))  # a non-finite applied input too
+    recovered = again.output(after, r, np.asarray(y, dtype=float))
+    assert np.all(np.isfinite(recovered)), "a missing sample poisoned the state"
     if bumpless:
         u0 = np.asarray(u_far, dtype=float)
         start = again.initial_state(r, y, u0)

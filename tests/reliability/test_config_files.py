@@ -26,14 +26,10 @@ def test_mutated_files_give_one_clear_error(slow: bool) -> None:
     n = examples("config_files", slow)
     outcome = fuzz_config_files(n, SEED, SCENARIOS, SWEEPS)
     assert outcome["tried"] == n
-    # known (docs/reliability.md, reported to the sweep package): a sweep file asking for
-    # millions of draws is planned task by task and does not return within the deadline
-    assert [f for f in outcome["failures"]
-            if not ("hang" in f and "monte_carlo.draws" in f)] == []
-    # known (docs/reliability.md): a sweep whose base file is missing is reported with the base
-    # file's path, without the sweep file and its key "base"
-    known = "expected an existing file (not found)"
-    assert [u for u in outcome["unclear"] if known not in u] == []
+    # every mutation ends valid or in one clear line (bugs 4 and 5 of docs/reliability.md, a
+    # missing base file and millions of draws, are fixed: both now give a clear error)
+    assert outcome["failures"] == []
+    assert outcome["unclear"] == []
     assert (outcome["clear"] + outcome["valid"] + len(outcome["unclear"])
             + len(outcome["failures"])) == n
     assert outcome["clear"] > n // 2  # most mutations break the file

@@ -97,6 +97,9 @@ def test_no_exception_escapes_a_controller(kind: str, slow: bool) -> None:
     if kind == "PredictiveController":
         # the documented clause 6 of docs/infeasibility.md: the last input is held
         assert behaviours[0].endswith("finite command") and "non-finite" not in behaviours[0]
+    elif kind != "ModelledSaturationFeedback":
+        # core/controller.py "Missing samples": NaN command, state unchanged (checked inside)
+        assert behaviours == [f"nonfinite: {kind}: non-finite command"], behaviours
 
 
 @pytest.mark.parametrize("slow", [False, pytest.param(True, marks=pytest.mark.slow)])

@@ -77,6 +77,9 @@ class DistributionModel(_Strict):
         return values[int(rng.integers(len(values)))]
 
 
+MAX_TASKS = 100_000  # a sweep file asking for more is refused at validation, before planning
+
+
 class MonteCarloModel(_Strict):
     """``[monte_carlo]``: ``draws`` runs per grid point with the random ``parameters``."""
 
@@ -111,6 +114,9 @@ class SweepFile(_Strict):
 
     @model_validator(mode="after")
     def _something(self) -> SweepFile:
+        if self.task_count > MAX_TASKS:
+            raise ValueError(f"at most {MAX_TASKS} tasks (grid points times draws), "
+                             f"got {self.task_count}")
         if self.monte_carlo is not None:
             both = set(self.grid) & set(self.monte_carlo.parameters)
             if both:

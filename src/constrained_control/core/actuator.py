@@ -267,7 +267,9 @@ class Actuator:
         command = np.asarray(u_cmd, dtype=float)
         # A NaN command is never passed on: it holds the previous input (or 0 clipped).
         if not np.isfinite(command).all():
-            fallback = np.zeros(self.u_min.shape) if u_prev is None else np.asarray(u_prev, dtype=float)
+            fallback = (
+                np.zeros(self.u_min.shape) if u_prev is None else np.asarray(u_prev, dtype=float)
+            )
             command = np.where(np.isnan(command), fallback, command)
         return np.clip(command, lower, upper)
 

@@ -15,6 +15,14 @@ Reference preview: a controller with ``preview = p > 0`` receives ``r`` as an ar
 ``(p + 1, reference_size)`` holding ``r(k), ..., r(k + p)``; otherwise ``r`` has shape
 ``(reference_size,)``.
 
+Missing samples: a non-finite measurement ``y`` (a dropped or corrupted sensor sample) never
+poisons a controller. Every controller of the library then returns an all-NaN command from
+``output`` (the :class:`~constrained_control.core.actuator.Actuator` turns a NaN command into
+the held previous input) and leaves its state unchanged in ``update``; ``update`` also ignores
+a non-finite ``u_applied``. The base class enforces this for every subclass; a controller with
+a policy of its own (the predictive controller holds and reports, docs/infeasibility.md) sets
+``handles_missing_samples = True``.
+
 Examples
 --------
 >>> import numpy as np
@@ -27,6 +35,7 @@ array([1.5])
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from typing import Any
 
@@ -49,6 +58,16 @@ class Controller(ABC):
     measurement_size: int = 1
     sample_time: float = 1.0
     preview: int = 0
+    handles_missing_samples: bool = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("handles_missing_samples", False):
+            return
+        if "output" in cls.__dict__:
+            cls.output = _nan_when_missing(cls.__dict__["output"])  # type: ignore[method-assign]
+        if "update" in cls.__dict__:
+            cls.update = _hold_when_missing(cls.__dict__["update"])  # type: ignore[method-assign]
 
     @abstractmethod
     def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> Any:
@@ -98,6 +117,43 @@ class Controller(ABC):
 
     def _input(self, u: Any, name: str = "u_applied") -> FloatArray:
         return _vector(u, name, self.input_size)
+
+
+def is_missing(value: Any) -> bool:
+    """True when a numeric sample holds NaN or infinity (a missing sample).
+
+    Non-numeric values (structured references such as paths) are never missing.
+
+    Examples
+    --------
+    >>> is_missing([0.1, float("nan")]), is_missing([0.1, 0.2])
+    (True, False)
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return not bool(np.isfinite(array).all())
+
+
+def _nan_when_missing(method: Any) -> Any:
+    @functools.wraps(method)
+    def output(self: Controller, state: Any, r: Any, y: Any) -> FloatArray:
+        if is_missing(y):
+            return np.full(self.input_size, np.nan)
+        return np.asarray(method(self, state, r, y), dtype=float)
+
+    return output
+
+
+def _hold_when_missing(method: Any) -> Any:
+    @functools.wraps(method)
+    def update(self: Controller, state: Any, r: Any, y: Any, u_applied: Any) -> Any:
+        if is_missing(y) or is_missing(u_applied):
+            return state
+        return method(self, state, r, y, u_applied)
+
+    return update
 
 
 def _vector(value: Any, name: str, size: int) -> FloatArray:

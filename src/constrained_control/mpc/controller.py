@@ -194,6 +194,9 @@ class PredictiveController(Controller):
     'osqp'
     """
 
+    # a non-finite measurement holds the last command and says so (docs/infeasibility.md)
+    handles_missing_samples = True
+
     def __init__(
         self,
         problem: MPCProblem,

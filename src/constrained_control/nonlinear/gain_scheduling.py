@@ -54,7 +54,7 @@ _SCALINGS = ("nonlinear", "linear")
 def _check_scaling(scaling: Any) -> Scaling:
     if not isinstance(scaling, str) or scaling not in _SCALINGS:
         raise InvalidArgumentError("scaling", f"one of {_SCALINGS}", scaling)
-    return scaling
+    return "nonlinear" if scaling == "nonlinear" else "linear"
 
 
 def _coefficients(coefficients: Any, size: int) -> FloatArray:

@@ -133,6 +133,9 @@ def plan(sweep: SweepFile, sweep_file: str | Path) -> list[SweepTask]:
     sweep_path = Path(sweep_file)
     base_path = (sweep_path.parent / sweep.base).resolve() if not Path(sweep.base).is_absolute() \
         else Path(sweep.base)
+    if not base_path.is_file():
+        raise ConfigError(sweep_path, "base", "an existing scenario file (relative to the sweep "
+                          "file)", str(base_path))
     base = read_toml(base_path)
     base_file = str(base_path)
     validate_scenario(base, base_file)
