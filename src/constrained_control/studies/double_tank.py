@@ -16,7 +16,10 @@ Examples
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+import pandas as pd
 
 from constrained_control.awbt.statespace import TwoDofController, pid_controller
 from constrained_control.core.actuator import Actuator
@@ -116,3 +119,39 @@ def pole_placement_polynomials() -> tuple[np.ndarray, np.ndarray]:
     fastest real pole (L1762-1765).
     """
     return np.poly([-0.2549, -0.2549]), np.real(np.poly([-0.0257 + 0.0386j, -0.0257 - 0.0386j]))
+
+
+def design_table(designs: dict[str, Any]) -> pd.DataFrame:
+    """M, eig(F - M H) and the stability verdict of each anti-windup design, one row each."""
+    return pd.DataFrame(
+        {
+            "M": [np.array2string(v.M.ravel(), precision=5) for v in designs.values()],
+            "eig(F - M H)": [np.array2string(v.eigenvalues, precision=4) for v in designs.values()],
+            "stable F - M H": [v.stable for v in designs.values()],
+        },
+        index=list(designs),
+    )
+
+
+def design_figure(runs: dict[str, Any], twins: dict[str, Any], end: float, title: str) -> Any:
+    """Figs 2.23 / 2.26: constrained (solid), unconstrained (dashed) and input (dotted), 2x2."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True, sharey=True)
+    for ax, name, label in zip(axes.ravel(), runs, "abcd", strict=False):
+        run, twin = runs[name], twins[name]
+        ax.plot(twin.t, twin.y[:, 0], "--", color="grey", label="unconstrained")
+        ax.plot(run.t, run.y[:, 0], label="constrained")
+        ax.plot(run.t, run.u_applied[:, 0], ":", label="input")
+        ax.set_title(f"({label}) {name}")
+        ax.set_xlim(0, end)
+        ax.set_ylim(-0.1, 1.6)
+    axes[0, 0].legend(fontsize="small")
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

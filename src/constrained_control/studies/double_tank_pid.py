@@ -152,20 +152,8 @@ def _figures(sample_time: float, cautious: dict[str, Any]) -> dict[str, Any]:
     fig.tight_layout()
     figs["fig_2_22"] = fig
 
-    fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True, sharey=True)
-    for ax, name, label in zip(axes.ravel(), ["Ma", "Mk", "Mh", "Ms"], "abcd", strict=True):
-        run = runs[name]
-        ax.plot(twin.t, twin.y[:, 0], "--", color="grey", label="unconstrained")
-        ax.plot(run.t, run.y[:, 0], label="constrained")
-        ax.plot(run.t, run.u_applied[:, 0], ":", label="input")
-        ax.set_title(f"({label}) {name}")
-        ax.set_xlim(0, 900)
-        ax.set_ylim(-0.1, 1.6)
-    axes[0, 0].legend(fontsize="small")
-    for ax in axes[1]:
-        ax.set_xlabel("time (s)")
-    fig.suptitle("Fig 2.23")
-    fig.tight_layout()
+    fig = tank.design_figure({n: runs[n] for n in ["Ma", "Mk", "Mh", "Ms"]},
+                             dict.fromkeys(["Ma", "Mk", "Mh", "Ms"], twin), 900.0, "Fig 2.23")
     figs["fig_2_23"] = fig
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -243,14 +231,7 @@ def run(quick: bool = False) -> StudyResult:
         result_tables.append(
             Table(f"{title}: normed errors (ours), last row min(I)", normed.round(4))
         )
-    eig_table = pd.DataFrame(
-        {
-            "M": [np.array2string(v.M.ravel(), precision=5) for v in d.values()],
-            "eig(F - M H)": [np.array2string(v.eigenvalues, precision=4) for v in d.values()],
-            "stable F - M H": [v.stable for v in d.values()],
-        },
-        index=list(d),
-    )
+    eig_table = tank.design_table(d)
     result_tables.insert(0, Table("Anti-windup designs (computed by awbt/design.py)", eig_table))
     result = StudyResult.from_reference(
         "double_tank_pid",

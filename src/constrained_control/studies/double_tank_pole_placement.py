@@ -109,20 +109,8 @@ def _figures(sample_time: float) -> dict[str, Any]:
     runs, twins = run_pairs(
         plant, ctrls, tank.pump(), {"full": experiment}, unconstrained=ctrls["no AWBT"]
     )
-    fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True, sharey=True)
-    for ax, name, label in zip(axes.ravel(), ROWS, "abcd", strict=True):
-        run, twin = runs[(name, "full")], twins[(name, "full")]
-        ax.plot(twin.t, twin.y[:, 0], "--", color="grey", label="unconstrained")
-        ax.plot(run.t, run.y[:, 0], label="constrained")
-        ax.plot(run.t, run.u_applied[:, 0], ":", label="input")
-        ax.set_title(f"({label}) {name}")
-        ax.set_xlim(0, 750)
-        ax.set_ylim(-0.1, 1.6)
-    axes[0, 0].legend(fontsize="small")
-    for ax in axes[1]:
-        ax.set_xlabel("time (s)")
-    fig.suptitle("Fig 2.26")
-    fig.tight_layout()
+    fig = tank.design_figure({n: runs[(n, "full")] for n in ROWS},
+                             {n: twins[(n, "full")] for n in ROWS}, 750.0, "Fig 2.26")
     figs["fig_2_26"] = fig
     return figs
 
@@ -164,14 +152,7 @@ def run(quick: bool = False) -> StudyResult:
             ours[f"Table 2.9 {name} {column}"] = float(normed.loc[name, column])
         ours[f"Table 2.9 min(I) {column}"] = float(normed.loc["min(I)", column])
         ours[f"Table 2.9 ranking {column}"] = rank_string(normed.loc[ROWS, column])
-    eig_table = pd.DataFrame(
-        {
-            "M": [np.array2string(v.M.ravel(), precision=5) for v in d.values()],
-            "eig(F - M H)": [np.array2string(v.eigenvalues, precision=4) for v in d.values()],
-            "stable F - M H": [v.stable for v in d.values()],
-        },
-        index=list(d),
-    )
+    eig_table = tank.design_table(d)
     tables = [
         Table("Anti-windup designs of the pole-placement controller", eig_table),
         Table("Table 2.9: normed errors (ours), last row min(I)", normed.round(4)),
