@@ -311,7 +311,13 @@ class MPCProblem:
             self.input_filter = filt
             self.filtered_input_weight = _weight(filtered_input_weight, "filtered_input_weight",
                                                  filt.n_outputs)
-        extra = tuple(constraints)
+        try:
+            extra = tuple(constraints)
+        except TypeError:
+            raise ArgumentTypeError(
+                "constraints", "a sequence of OutputLimits, ReferenceShaping or "
+                "CombinedInputConstraint", constraints
+            ) from None
         for item in extra:
             if not isinstance(item, _CONSTRAINT_TYPES):
                 raise ArgumentTypeError(
