@@ -13,11 +13,13 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $@
 
+# reproduce exits 1 when a thesis check does not hold (the summary and the report say which);
+# the main job has still run, so only other codes (bad input, a crash) fail the target.
 run: $(BIN)/.installed
-	$(BIN)/constrained-control reproduce --out $(OUT)
+	$(BIN)/constrained-control reproduce --out $(OUT) || [ $$? -eq 1 ]
 
 run-quick: $(BIN)/.installed
-	$(BIN)/constrained-control reproduce --quick --out $(OUT)
+	$(BIN)/constrained-control reproduce --quick --out $(OUT) || [ $$? -eq 1 ]
 
 test: $(BIN)/.installed
 	$(BIN)/python -m pytest -n 2
