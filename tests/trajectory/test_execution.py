@@ -190,27 +190,54 @@ def test_rate_change_keeps_the_path_speed():
     assert np.hypot(*(ref - traj.x[:, :2])[k:k + 100].T).max() < 0.02
 
 
-def test_handover_to_posture_stabilization_is_bumpless():
-    """At the end of the path the reference is at rest at the target; the Morin-Samson
-    controller (period 4 s) takes over. The wheel-speed jump is bounded by the two commands:
-    the path follower's (< 0.05 m/s, decelerated) and the posture controller's first output."""
+def handover_run(transfer_time):
     gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
     plan = gen.plan([[0.0, 0.0], [1.5, 0.0], [1.5, 1.0]], final_heading=math.pi / 2 + 0.3)
     posture = MorinSamsonController(k2=0.1, a=0.25, period=4.0)
-    ex = TrajectoryExecutor(plan, "path_velocity", goal_controller=posture, sample_time=T)
+    ex = TrajectoryExecutor(plan, "path_velocity", goal_controller=posture,
+                            transfer_time=transfer_time, sample_time=T)
     traj = run(ex, 30.0, start=(0.0, 0.05, 0.1))
-    e = events(traj)
-    k = e["goal"] + 1  # the first sample under posture stabilization
+    k = events(traj)["goal"] + 1  # the first sample under posture stabilization
+    return ex, plan, posture, traj, k
+
+
+def test_handover_to_posture_stabilization_is_bumpless():
+    """At the end of the path the Morin-Samson controller (period 4 s) takes over through the
+    bumpless-transfer machinery (trajectory/transfer.py on awbt/bumpless.py): latent, it ran on
+    the applied input and its transfer state is d = u_A - u_MS (2.82); so its first output is
+    the last applied command plus the one-sample change of u_MS, and d then fades (0.5 s)."""
+    ex, plan, _, traj, k = handover_run(0.5)
     before = traj.u_cmd[k - 1]
     assert np.abs(before).max() < 0.05
-    error = ex._goal_error(plan, traj.x[k])
-    first = wheels_from_body(velocity_from_chained(error, posture.inputs(error, 0.0)), B)
-    np.testing.assert_allclose(traj.u_cmd[k], first, atol=1e-12)
-    assert np.abs(traj.u_cmd[k] - before).max() <= np.abs(before).max() + np.abs(first).max()
-    assert np.abs(traj.u_cmd[k] - before).max() < 0.1  # the stated jump
+    # first output = u_MS(k) + (u_A(k-1) - u_MS(k-1)): by hand from the recorded postures
+    controller = ex.posture_controller(plan)
+    state = controller.set_active(controller.update(
+        controller.initial_state([0.0], traj.x[k - 1, :3]), [0.0], traj.x[k - 1, :3],
+        traj.u_applied[k - 1]), True)
+    np.testing.assert_allclose(traj.u_cmd[k], controller.output(state, [0.0], traj.x[k, :3]),
+                               atol=1e-12)
+    jump = np.abs(traj.u_cmd[k] - before).max()
+    assert jump < 0.01  # measured 0.0016 m/s (0.077 without the transfer, below)
+    assert np.abs(np.diff(traj.u_cmd[k - 1:k + 50], axis=0)).max() < 0.01  # d fades, no bump
     final = ex._goal_error(plan, traj.x[-1])
     assert math.hypot(final[0], final[1]) < 0.02 and abs(final[2]) < 0.05
     assert str(traj.info["mode"][-1]) == "accomplished"
+
+
+def test_handover_without_the_transfer_bumps():
+    """Companion: without the transfer state the posture controller's first command is applied
+    as it is; the jump is the difference of the two controllers' commands, bounded by their sum
+    and here 0.077 m/s (still below the 0.1 m/s bound because the path command has decayed)."""
+    ex, plan, posture, traj, k = handover_run(None)
+    before = traj.u_cmd[k - 1]
+    error = ex._goal_error(plan, traj.x[k])
+    first = wheels_from_body(velocity_from_chained(error, posture.inputs(error, 0.0)), B)
+    np.testing.assert_allclose(traj.u_cmd[k], first, atol=1e-12)
+    jump = np.abs(traj.u_cmd[k] - before).max()
+    assert jump <= np.abs(before).max() + np.abs(first).max()
+    assert 0.05 < jump < 0.1
+    _, _, _, smooth, j = handover_run(0.5)
+    assert jump > 10 * np.abs(smooth.u_cmd[j] - smooth.u_cmd[j - 1]).max()
 
 
 def test_validation():

@@ -85,7 +85,12 @@ def fly(seed: int = 1) -> dict[str, Any]:
     executor = TrajectoryExecutor(
         plan, "path_based", motion="receding_horizon", wheel_base=nominal.wheel_base,
         sample_time=SAMPLE_TIME, goal_controller=posture, obstacles=[OBSTACLE],
-        sensor_range=0.3, handover_distance=0.05, heading_tolerance=HEADING_TOLERANCE)
+        sensor_range=0.3, handover_distance=0.05, heading_tolerance=HEADING_TOLERANCE,
+        # the hand-over waits until the path reference is at rest, so the applied input is 0
+        # and the posture controller (latent, run on the applied input: trajectory/transfer.py)
+        # takes over with its own first command; transfer_time=0.5 would fade that command in
+        # (jump 0.0006 m/s instead of 0.049) at the cost of one more 4 s period (41.8 s)
+        transfer_time=None)
     fusion = AugmentedCalibrationFilter(nominal, 1.0, 0.0, robot.measurement_variance())
     controller = FusedExecutor(executor, fusion, camera_period=CAMERA_PERIOD)
     p = robot.parameters

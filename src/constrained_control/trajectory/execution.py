@@ -42,8 +42,11 @@ scheduled :class:`Replan` asks the generator for a new plan that starts at the c
 reference and speed; a :class:`RateChange` changes the execution's update period (encoder to
 camera). The bumpless transfers of 3.3.1 are: the new plan starts where the old reference is,
 at its speed; the hand-over to posture stabilization happens once the path reference has come
-to rest at the target; the path parameter is propagated in physical time, so a change of the
-update period does not change the path speed.
+to rest at the target, through the bumpless-transfer machinery of
+:mod:`~constrained_control.awbt.bumpless` (the adapter
+:mod:`~constrained_control.trajectory.transfer`: the posture controller runs latent on the
+applied input and takes over from it, the difference fading out); the path parameter is
+propagated in physical time, so a change of the update period does not change the path speed.
 
 Examples
 --------
@@ -73,11 +76,12 @@ from constrained_control.core.controller import Controller
 from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
 from constrained_control.core.polytope import Polytope
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
-from constrained_control.robot.posture import MorinSamsonController, velocity_from_chained
+from constrained_control.robot.posture import MorinSamsonController
 from constrained_control.robot.unicycle import body_from_wheels, wheels_from_body
 from constrained_control.trajectory.following import PolylineFollower
-from constrained_control.trajectory.generation import Plan, TrajectoryGenerator, wrap_angle
+from constrained_control.trajectory.generation import Plan, TrajectoryGenerator
 from constrained_control.trajectory.tracking import TrackingGains, tracking_command
+from constrained_control.trajectory.transfer import GoalPostureController, goal_error
 
 EXECUTION_MODES = ("time", "path_velocity", "path_based")
 """The ways of advancing the path parameter (see the module docstring)."""
@@ -199,8 +203,10 @@ class ExecutorState:
         Event handled at the last update ("" for none).
     posture_start : int
         Sample at which posture stabilization started (-1 before).
-    posture_measurement : numpy.ndarray or None
-        Chained-form measurement ``y(k)`` of the current Morin-Samson period (4.72).
+    goal : PostureState or None
+        State of the posture controller
+        (:class:`~constrained_control.trajectory.transfer.GoalPostureController`), latent while
+        the path is followed (None without a goal controller).
     motion : object
         State of the receding-horizon follower (None with the tracking law).
     """
@@ -218,7 +224,7 @@ class ExecutorState:
     lowest_saturation: float
     event: str
     posture_start: int
-    posture_measurement: Any
+    goal: Any
     motion: Any = None
 
 
@@ -269,6 +275,11 @@ class TrajectoryExecutor(Controller):
     goal_controller : MorinSamsonController, optional
         Posture stabilization at the target after the path; its period must be a multiple of
         ``sample_time``. None: stop at the end of the path.
+    transfer_time : float or None
+        Time constant [s] with which the difference between the path follower's last command
+        and the posture controller's fades after the hand-over (bumpless transfer by initial
+        conditions, :mod:`~constrained_control.trajectory.transfer`); None: no transfer (the
+        posture controller's first command is applied as it is).
     handover_distance : float
         Distance to the target at which the executor hands over at the end of the path [m].
     heading_tolerance : float
@@ -313,6 +324,7 @@ class TrajectoryExecutor(Controller):
         replans: Sequence[Replan] = (),
         rate_changes: Sequence[RateChange] = (),
         goal_controller: MorinSamsonController | None = None,
+        transfer_time: float | None = 0.5,
         handover_distance: float = 0.05,
         heading_tolerance: float = 0.05,
         projection_window: float = 0.5,
@@ -343,12 +355,14 @@ class TrajectoryExecutor(Controller):
         self.replans = {self._sample_of(e.time): e for e in replans}
         self.rate_changes = {self._sample_of(e.time): e for e in rate_changes}
         self.goal_controller = goal_controller
+        self.transfer_time = transfer_time
+        self._posture: dict[tuple[float, ...], GoalPostureController] = {}
         if goal_controller is not None:
             ratio = goal_controller.period / self.sample_time
             if abs(ratio - round(ratio)) > 1e-9:
                 raise InvalidArgumentError("goal_controller", "a period that is a multiple of "
                                            "sample_time", goal_controller.period)
-            self._posture_samples = round(ratio)
+            self.posture_controller(plan)  # validates transfer_time
         self.handover_distance = as_positive(handover_distance, "handover_distance")
         self.heading_tolerance = as_positive(heading_tolerance, "heading_tolerance")
         self.projection_window = as_positive(projection_window, "projection_window")
@@ -371,7 +385,8 @@ class TrajectoryExecutor(Controller):
         return ExecutorState(
             plan=self.plan, position=position, speed=0.0, mode="follow", sample=0, elapsed=0.0,
             period=1, since_update=0, projection=projection, saturation=1.0,
-            lowest_saturation=1.0, event="", posture_start=-1, posture_measurement=None,
+            lowest_saturation=1.0, event="", posture_start=-1,
+            goal=self._goal_start(self.plan, r0, posture),
             motion=self._motion_start(self.plan, posture))
 
     def output(self, state: ExecutorState, r: Any, y: Any) -> FloatArray:
@@ -386,7 +401,16 @@ class TrajectoryExecutor(Controller):
             if abs(c) > 1e-9:
                 ratio = min(ratio, max(0.0, min(1.0, a / c)))  # applied / commanded
         sigma = gamma * ratio
-        return self._advance(state, posture, sigma, applied)
+        new = self._advance(state, posture, sigma, applied)
+        if self.goal_controller is None or new.plan is not state.plan:
+            return new
+        # the Switcher's rule: the latent posture controller runs on the applied input; the
+        # "goal" event is its role call (set_active), see trajectory/transfer.py
+        posture_controller = self.posture_controller(state.plan)
+        goal = posture_controller.update(state.goal, r, posture, applied)
+        if new.event == "goal":
+            goal = posture_controller.set_active(goal, True)
+        return replace(new, goal=goal)
 
     def info(self, state: ExecutorState) -> dict[str, Any]:
         plan = state.plan
@@ -407,12 +431,23 @@ class TrajectoryExecutor(Controller):
 
     def _goal_error(self, plan: Plan, posture: FloatArray) -> FloatArray:
         """Chained coordinates of the posture in the target frame (4.70)."""
-        gx, gy, gtheta = plan.target
-        c, s = math.cos(gtheta), math.sin(gtheta)
-        dx, dy = posture[0] - gx, posture[1] - gy
-        heading = wrap_angle(posture[2] - gtheta)
-        heading = min(max(heading, -1.4), 1.4)  # chained form needs |theta| < pi/2
-        return np.array([c * dx + s * dy, -s * dx + c * dy, math.tan(heading)])
+        return goal_error(plan.target, posture)
+
+    def posture_controller(self, plan: Plan) -> GoalPostureController:
+        """The posture controller at ``plan``'s target (built once per target)."""
+        if self.goal_controller is None:
+            raise InvalidArgumentError("goal_controller", "a MorinSamsonController")
+        key = tuple(float(v) for v in plan.target)
+        if key not in self._posture:
+            self._posture[key] = GoalPostureController(
+                self.goal_controller, plan.target, self.sample_time, self.wheel_base,
+                self.transfer_time)
+        return self._posture[key]
+
+    def _goal_start(self, plan: Plan, r: Any, posture: FloatArray) -> Any:
+        if self.goal_controller is None:
+            return None
+        return self.posture_controller(plan).initial_state(r, posture)
 
     def follower(self, plan: Plan) -> PolylineFollower:
         """The receding-horizon follower chain of ``plan`` (built once per path)."""
@@ -445,12 +480,8 @@ class TrajectoryExecutor(Controller):
             return as_vector(self.avoidance(state.sample * self.sample_time, posture),
                              "avoidance(time, posture)", 2)
         if mode == "posture" and self.goal_controller is not None:
-            ms = self.goal_controller
-            error = self._goal_error(state.plan, posture)
-            offset = (state.sample - state.posture_start) % self._posture_samples
-            sample = error if offset == 0 else state.posture_measurement
-            u = ms.inputs(sample, offset * self.sample_time)  # (4.72) open loop over a period
-            return velocity_from_chained(error, u)  # (4.71)
+            wheels = self.posture_controller(state.plan).output(state.goal, [0.0], posture)
+            return body_from_wheels(wheels, self.wheel_base)  # (4.72), (4.71) + transfer
         ref = self.reference(state)
         return tracking_command(posture, ref[:3], float(ref[3]), float(ref[4]), self.gains)
 
@@ -486,14 +517,12 @@ class TrajectoryExecutor(Controller):
         plan, mode, event = state.plan, state.mode, ""
         position, speed, elapsed = state.position, state.speed, state.elapsed
         period, since = state.period, state.since_update + 1
-        posture_start, measurement = state.posture_start, state.posture_measurement
+        posture_start, goal = state.posture_start, state.goal
 
         if mode == "posture":
-            offset = (state.sample - posture_start) % self._posture_samples
-            if offset == 0:
-                measurement = self._goal_error(plan, posture)  # y(k) of the period (4.72)
-                if self._at_target(plan, posture):
-                    mode, event = "accomplished", "accomplished"
+            if (self.posture_controller(plan).at_period_start(state.goal)
+                    and self._at_target(plan, posture)):  # checked at each y(k) (4.72)
+                mode, event = "accomplished", "accomplished"
         projection = plan.path.project(posture, state.projection, self.projection_window)
 
         # -- events ---------------------------------------------------------------------------
@@ -505,6 +534,7 @@ class TrajectoryExecutor(Controller):
             position, elapsed, event = 0.0, 0.0, "replan"
             projection = plan.path.project(posture, 0.0, self.projection_window)
             motion = self._motion_start(plan, posture)
+            goal = self._goal_start(plan, [0.0], posture)
             if self.execution == "path_based":
                 position = projection
         if mode in ("follow", "pause", "avoid"):
@@ -560,7 +590,7 @@ class TrajectoryExecutor(Controller):
             plan=plan, position=float(position), speed=float(speed), mode=mode, sample=k1,
             elapsed=elapsed, period=period, since_update=since, projection=projection,
             saturation=float(sigma), lowest_saturation=float(lowest), event=event,
-            posture_start=posture_start, posture_measurement=measurement, motion=motion)
+            posture_start=posture_start, goal=goal, motion=motion)
 
     def with_plan(self, state: ExecutorState, plan: Plan) -> ExecutorState:
         """Hand the executor a new plan from outside (the planner interrupting it), keeping the
@@ -568,5 +598,7 @@ class TrajectoryExecutor(Controller):
         :meth:`TrajectoryGenerator.replan`)."""
         if not isinstance(plan, Plan):
             raise ArgumentTypeError("plan", "a Plan", plan)
+        start = self.reference(state)[:3]
         return replace(state, plan=plan, position=0.0, elapsed=0.0, event="replan",
-                       motion=self._motion_start(plan, self.reference(state)[:3]))
+                       goal=self._goal_start(plan, [0.0], start),
+                       motion=self._motion_start(plan, start))
