@@ -190,6 +190,26 @@ def test_rate_change_keeps_the_path_speed():
     assert np.hypot(*(ref - traj.x[:, :2])[k:k + 100].T).max() < 0.02
 
 
+def test_rate_change_restarts_from_rest_at_the_plans_acceleration():
+    """After the change to 25-sample revisions (camera fixes) an obstacle stops the robot; on
+    resuming, the revised speed (up to a * 1 s = 0.3 m/s, clipped to 0.2) is approached at the
+    plan's acceleration per controller sample, not in one step: increments <= a T = 0.012."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [4.0, 0.0]])
+    ex = TrajectoryExecutor(plan, "path_velocity", rate_changes=[RateChange(2.0, 25)],
+                            obstacles=[Obstacle([1.3, 0.0], 0.1, 5.0, 8.0)], sample_time=T)
+    traj = run(ex, 25.0)
+    e = events(traj)
+    assert e["rate"] < e["obstacle"] < e["resume"]
+    speed = np.asarray(traj.info["speed"])
+    k = e["resume"]
+    assert np.diff(speed[k:]).max() <= 0.3 * T + 1e-12
+    assert speed[k:].max() == pytest.approx(0.2)
+    assert np.abs(np.diff(traj.u_cmd[k:], axis=0)).max() < 0.025  # measured 0.022 m/s
+    assert str(traj.info["mode"][-1]) == "accomplished"
+    assert np.hypot(*(traj.x[-1, :2] - [4.0, 0.0])) < 0.01
+
+
 def handover_run(transfer_time):
     gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
     plan = gen.plan([[0.0, 0.0], [1.5, 0.0], [1.5, 1.0]], final_heading=math.pi / 2 + 0.3)

@@ -209,6 +209,9 @@ class ExecutorState:
         the path is followed (None without a goal controller).
     motion : object
         State of the receding-horizon follower (None with the tracking law).
+    target_speed : float
+        Path speed set at the last revision [m/s]; between revisions ``sdot`` accelerates
+        toward it at the plan's acceleration (physical time, whatever the update period).
     """
 
     plan: Plan
@@ -226,6 +229,7 @@ class ExecutorState:
     posture_start: int
     goal: Any
     motion: Any = None
+    target_speed: float = 0.0
 
 
 class TrajectoryExecutor(Controller):
@@ -517,6 +521,7 @@ class TrajectoryExecutor(Controller):
         plan, mode, event = state.plan, state.mode, ""
         position, speed, elapsed = state.position, state.speed, state.elapsed
         period, since = state.period, state.since_update + 1
+        target_speed = state.target_speed
         posture_start, goal = state.posture_start, state.goal
 
         if mode == "posture":
@@ -541,7 +546,7 @@ class TrajectoryExecutor(Controller):
             blocked = any(o.blocks(posture, t, self.sensor_range) for o in self.obstacles)
             if mode == "follow" and blocked:
                 mode, event = ("avoid" if self.avoidance is not None else "pause"), "obstacle"
-                speed = 0.0
+                speed = target_speed = 0.0
             elif mode in ("pause", "avoid") and not blocked:
                 mode, event = "follow", "resume"
                 if self.execution != "time":  # continue at the robot's progress, same plan
@@ -552,7 +557,7 @@ class TrajectoryExecutor(Controller):
                 mode, event, posture_start = "posture", "goal", k1
             else:
                 mode, event = "accomplished", "accomplished"
-            speed = 0.0
+            speed = target_speed = 0.0
 
         # -- the path parameter -------------------------------------------------------------
         # The reference is propagated at the controller rate; the execution revises the path
@@ -567,9 +572,9 @@ class TrajectoryExecutor(Controller):
                 position = plan.nominal_position(elapsed)
                 speed = plan.profile.speed(position) if mode == "follow" else 0.0
         elif mode == "follow":
+            a = plan.profile.criteria.acceleration
             if since >= period:
                 interval = since * dt  # physical time since the last revision
-                a = plan.profile.criteria.acceleration
                 if self.execution == "path_based":
                     position = projection  # Tarn et al.: the robot's progress
                     limit = plan.profile.speed(position)
@@ -580,7 +585,12 @@ class TrajectoryExecutor(Controller):
                     limit = plan.profile.speed(position) * phi
                 # saturation feedback of Fig 3.2: slow down while saturated, else accelerate
                 candidate = speed + a * interval if lowest >= 1.0 - 1e-9 else lowest * speed
-                speed = max(0.0, min(limit, candidate))
+                target_speed = max(0.0, min(limit, candidate))
+                speed = min(speed, target_speed)  # slow down at once (saturation, lead)
+            # speed up toward the revised speed at the plan's acceleration at the controller
+            # rate, within the profile: with a period of 1 this is the revision itself; with
+            # a slow period (camera fixes) the reference does not step by a * interval
+            speed = min(target_speed, speed + a * dt, plan.profile.speed(position))
             position = min(plan.path.length, position + dt * speed)
         elif mode == "avoid":
             position = max(position, projection)
@@ -590,7 +600,8 @@ class TrajectoryExecutor(Controller):
             plan=plan, position=float(position), speed=float(speed), mode=mode, sample=k1,
             elapsed=elapsed, period=period, since_update=since, projection=projection,
             saturation=float(sigma), lowest_saturation=float(lowest), event=event,
-            posture_start=posture_start, goal=goal, motion=motion)
+            posture_start=posture_start, goal=goal, motion=motion,
+            target_speed=float(target_speed))
 
     def with_plan(self, state: ExecutorState, plan: Plan) -> ExecutorState:
         """Hand the executor a new plan from outside (the planner interrupting it), keeping the
