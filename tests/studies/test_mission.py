@@ -27,7 +27,7 @@ def test_every_check_holds_quick():
 def test_events_in_order_and_plan_kept(flown):
     traj = flown["trajectory"]
     events = [str(e) for e in traj.info["event"] if str(e)]
-    assert events == ["obstacle", "resume", "goal", "accomplished"]
+    assert events == ["obstacle", "resume", "rate", "goal", "accomplished"]
     assert set(np.asarray(traj.info["revision"]).tolist()) == {0}
     # paused while the obstacle is within the 0.3 m sensor range, resumed when it clears
     k_resume = [str(e) for e in traj.info["event"]].index("resume")

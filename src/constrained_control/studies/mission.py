@@ -14,6 +14,8 @@ quantization) whose odometry is off by a few per mille (``gamma_r = 1.01``,
    ``gamma_r, gamma_b`` on the way; wheel commands become encoder pulse rates with the
    calibrated gains;
 3. **obstacle** on the second straight for 6 s: the execution pauses and resumes the same plan;
+   **rate change** on the last straight (28 s): from then on the execution revises the path
+   speed only at the camera fixes (every 25 samples) instead of at every encoder sample;
 4. **goal**: posture stabilization (Morin and Samson, (4.72)) takes over at the end of the path
    and the mission is accomplished within 1 cm and 0.02 rad.
 
@@ -45,7 +47,7 @@ from constrained_control.robot.velocity import wheel_velocity_polytope
 from constrained_control.sim.scenario import GaussianNoise, Scenario
 from constrained_control.sim.simulator import simulate
 from constrained_control.studies.base import StudyResult, Table
-from constrained_control.trajectory.execution import Obstacle, TrajectoryExecutor
+from constrained_control.trajectory.execution import Obstacle, RateChange, TrajectoryExecutor
 from constrained_control.trajectory.fusion import FusedExecutor, flatten_state, realistic_plant
 from constrained_control.trajectory.generation import Plan, TaskCriteria, TrajectoryGenerator
 from constrained_control.trajectory.metrics import path_deviation
@@ -56,6 +58,7 @@ ANGULAR_LIMIT = 0.5
 CAMERA_PERIOD = 25  # samples: one fix per second
 WAYPOINTS = ((0.0, 0.0), (1.5, 0.0), (1.5, 1.2), (0.3, 1.2), (0.3, 2.2), (1.5, 2.2))
 OBSTACLE = Obstacle([1.5, 0.7], 0.1, appears=6.0, clears=12.0)
+CAMERA_RATE = RateChange(28.0, CAMERA_PERIOD)  # encoder to camera rate, on the last straight
 ERRORS = SystematicErrors(scaling=1.0, right=1.01, wheel_base=0.985)
 GOAL_TOLERANCE = 0.01
 HEADING_TOLERANCE = 0.02
@@ -90,7 +93,7 @@ def fly(seed: int = 1) -> dict[str, Any]:
         # and the posture controller (latent, run on the applied input: trajectory/transfer.py)
         # takes over with its own first command; transfer_time=0.5 would fade that command in
         # (jump 0.0006 m/s instead of 0.049) at the cost of one more 4 s period (41.8 s)
-        transfer_time=None)
+        transfer_time=None, rate_changes=[CAMERA_RATE])
     fusion = AugmentedCalibrationFilter(nominal, 1.0, 0.0, robot.measurement_variance())
     controller = FusedExecutor(executor, fusion, camera_period=CAMERA_PERIOD)
     p = robot.parameters
@@ -152,6 +155,15 @@ def measure(run: dict[str, Any]) -> dict[str, float | str]:
     ours["hand-over to posture stabilization: wheel-speed jump [m/s]"] = jump
     ours["hand-over to posture stabilization is bumpless (jump < 0.1 m/s)"] = (
         "yes" if jump < 0.1 else "no")
+    if "rate" in events and "goal" in events:
+        start, stop = events.index("rate"), events.index("goal")
+        rate_jump = float(np.abs(np.diff(commanded[start - 1:stop + 1], axis=0)).max())
+    else:
+        rate_jump = math.inf
+    ours["rate change to the camera rate: largest wheel-speed change per sample [m/s]"] = (
+        rate_jump)
+    ours["rate change (encoder to camera) is bumpless (jump < 0.1 m/s)"] = (
+        "yes" if rate_jump < 0.1 else "no")
     target = plan.target
     final = traj.x[-1, :3]
     c, si = math.cos(target[2]), math.sin(target[2])
