@@ -139,7 +139,8 @@ INVARIANTS = (
 
 #: Controllers whose reference is a path or a plan (they run the battery in their own tests).
 NOT_VECTOR_REFERENCE = ("RecedingHorizonPathFollower", "NonlinearRecedingHorizonPathFollower",
-                        "TrajectoryExecutor", "FusedExecutor", "GoalPostureController")
+                        "TrajectoryExecutor", "FusedExecutor", "GoalPostureController",
+                        "GoalSwitcher")
 
 #: Relative tolerance of the "identical" comparisons (the issue's 1e-9).
 TOLERANCE = 1e-9

@@ -13,8 +13,13 @@ import pytest
 
 from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.robot.posture import MorinSamsonController, velocity_from_chained
-from constrained_control.robot.unicycle import wheels_from_body
-from constrained_control.trajectory.transfer import GoalPostureController, goal_error
+from constrained_control.robot.unicycle import body_from_wheels, wheels_from_body
+from constrained_control.trajectory.execution import TrajectoryExecutor
+from constrained_control.trajectory.transfer import (
+    GoalPostureController,
+    GoalSwitcher,
+    goal_error,
+)
 from tests.conformance.battery import check_controller
 
 T = 0.04
@@ -33,6 +38,16 @@ def morin_samson(posture, tau=0.0, held=None):
 def test_goal_posture_controller_conforms_to_the_contract():
     check_controller(lambda: GoalPostureController(MS, TARGET, T, B), [0.0], POSTURE,
                      [0.05, -0.05], bumpless=True)
+
+
+def test_goal_switcher_conforms_to_the_contract():
+    from constrained_control.trajectory.generation import TaskCriteria, TrajectoryGenerator
+    from tests.trajectory.test_execution import LIMITS, WAYPOINTS
+
+    plan = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS).plan(WAYPOINTS)
+    check_controller(lambda: GoalSwitcher(TrajectoryExecutor(plan, sample_time=T),
+                                          GoalPostureController(MS, plan.target, T, B)),
+                     [0.0], [0.0, 0.0, 0.0], [0.05, 0.0], bumpless=False)
 
 
 def test_goal_error_is_the_target_frame_chained_form():
@@ -73,3 +88,19 @@ def test_validation():
         GoalPostureController(MorinSamsonController(0.1, 0.25, 1.01), TARGET, T, B)
     with pytest.raises(InvalidArgumentError, match="transfer_time"):
         GoalPostureController(MS, TARGET, T, B, transfer_time=-1.0)
+
+
+def test_the_executors_hand_over_is_the_switcher_scheme():
+    """A GoalSwitcher of a goal-less executor and the posture controller gives the same wheel
+    commands as the executor with a goal controller, up to its "accomplished" stop."""
+    from tests.trajectory.test_execution import LIMITS, events, handover_run, run
+
+    ex, plan, _, traj, k = handover_run(0.5)
+    path = TrajectoryExecutor(plan, "path_velocity", sample_time=T)
+    switcher = GoalSwitcher(path, ex.posture_controller(plan))
+    composed = run(switcher, 30.0, start=(0.0, 0.05, 0.1))
+    end = events(traj)["accomplished"]
+    assert LIMITS.contains(body_from_wheels(traj.u_cmd[k], B))
+    np.testing.assert_allclose(composed.u_cmd[:end], traj.u_cmd[:end], atol=1e-12)
+    active = np.asarray(composed.info["active"])  # recorded after each update: for k + 1
+    assert active[k - 2] == 0 and active[k - 1] == 1  # posture active from sample k on

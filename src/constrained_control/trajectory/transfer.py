@@ -19,6 +19,12 @@ as a library :class:`~constrained_control.core.controller.Controller` with a *tr
 With ``transfer_time=None`` the transfer state stays 0: the posture controller takes over with
 its own first command, the bump the machinery removes.
 
+:class:`GoalSwitcher` is the same hand-over as a composition: a
+:class:`~constrained_control.awbt.bumpless.Switcher` of a path-following controller and a
+:class:`GoalPostureController`, switching on the path follower's "mission accomplished" event.
+:class:`~constrained_control.trajectory.execution.TrajectoryExecutor` with a ``goal_controller``
+runs exactly this scheme inside (tested: the same commands).
+
 Examples
 --------
 >>> from constrained_control.robot.posture import MorinSamsonController
@@ -39,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from constrained_control.awbt.bumpless import bumpless_state
+from constrained_control.awbt.bumpless import Switcher, SwitcherState, bumpless_state
 from constrained_control.core.controller import Controller
 from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
@@ -171,3 +177,51 @@ class GoalPostureController(Controller):
     def info(self, state: PostureState) -> dict[str, Any]:
         return {"transfer_right": float(state.transfer[0]),
                 "transfer_left": float(state.transfer[1])}
+
+
+class GoalSwitcher(Switcher):
+    """A :class:`~constrained_control.awbt.bumpless.Switcher` from path following to posture
+    stabilization, switching on an event of the path follower (Section 3.3.1).
+
+    The path follower (index 0) is active first; the posture controller (index 1) runs latent
+    on the applied input (the Switcher's rule) and is activated (its ``set_active`` role call)
+    at the first sample after the path follower reports one of ``events`` in
+    ``info(state)["event"]``.
+
+    Parameters
+    ----------
+    path_following : Controller
+        E.g. a :class:`~constrained_control.trajectory.execution.TrajectoryExecutor` without a
+        goal controller (it reports ``"accomplished"`` at the end of the path).
+    posture : GoalPostureController
+        The posture controller at the path's target.
+    events : tuple of str
+        The events that hand over.
+
+    Examples
+    --------
+    >>> from constrained_control.robot.posture import MorinSamsonController
+    >>> from constrained_control.trajectory.execution import TrajectoryExecutor
+    >>> from constrained_control.trajectory.generation import TaskCriteria, TrajectoryGenerator
+    >>> plan = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3)).plan([[0, 0], [1, 0]])
+    >>> posture = GoalPostureController(MorinSamsonController(0.1, 0.25, 4.0), plan.target,
+    ...                                 sample_time=0.04, wheel_base=0.54)
+    >>> switcher = GoalSwitcher(TrajectoryExecutor(plan, sample_time=0.04), posture)
+    >>> switcher.info(switcher.initial_state([0.0], [0.0, 0.0, 0.0]))["active"]
+    0
+    """
+
+    def __init__(self, path_following: Controller, posture: GoalPostureController,
+                 events: tuple[str, ...] = ("accomplished",)) -> None:
+        if not isinstance(posture, GoalPostureController):
+            raise ArgumentTypeError("posture", "a GoalPostureController", posture)
+        super().__init__([path_following, posture])
+        self.events = tuple(events)
+
+    def update(self, state: Any, r: Any, y: Any, u_applied: Any) -> SwitcherState:
+        new = super().update(state, r, y, u_applied)
+        if new.active == 0:
+            event = self.controllers[0].info(new.states[0]).get("event", "")
+            if str(event) in self.events:
+                new = self.switch_to(new, 1)
+        return new
