@@ -133,3 +133,43 @@ def _close(figure: Any) -> None:
         import matplotlib.pyplot as plt
 
         plt.close(figure)  # Gcf.destroy_fig: ignores figures pyplot does not manage
+
+
+def draw_headings(axis: Any, x: Any, y: Any, heading: Any, count: int = 12, **style: Any) -> Any:
+    """Arrows of the robot's heading at ``count`` evenly spaced samples of an xy path.
+
+    Parameters
+    ----------
+    axis : matplotlib.axes.Axes
+        Where to draw.
+    x, y, heading : array_like
+        Position (m) and heading (rad) per sample.
+    count : int
+        Number of arrows.
+    **style
+        Passed to ``Axes.quiver`` (``color`` defaults to the last line's).
+
+    Returns
+    -------
+    matplotlib.quiver.Quiver
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from matplotlib.figure import Figure
+    >>> ax = Figure().subplots()
+    >>> t = np.linspace(0, 1, 50)
+    >>> draw_headings(ax, t, t**2, np.arctan2(2 * t, 1), count=5).N
+    5
+    """
+    import numpy as np
+
+    xs, ys, th = (np.asarray(v, dtype=float).ravel() for v in (x, y, heading))
+    index = np.linspace(0, len(xs) - 1, max(int(count), 1)).round().astype(int)
+    if "color" not in style and axis.lines:
+        style["color"] = axis.lines[-1].get_color()
+    style.setdefault("angles", "xy")
+    style.setdefault("width", 0.004)
+    style.setdefault("scale_units", "inches")
+    style.setdefault("scale", 4.0)
+    return axis.quiver(xs[index], ys[index], np.cos(th[index]), np.sin(th[index]), **style)

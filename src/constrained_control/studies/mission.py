@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from constrained_control.core.actuator import Actuator
+from constrained_control.report.figures import draw_headings
 from constrained_control.robot.calibration import AugmentedCalibrationFilter
 from constrained_control.robot.odometry import OdometryParameters, SystematicErrors
 from constrained_control.robot.posture import MorinSamsonController
@@ -229,6 +230,7 @@ def _figures(run: dict[str, Any]) -> dict[str, Any]:
     ax = fig.subplots()
     ax.plot(*plan.path.waypoints.T, "k:", lw=1, label="planned path")
     ax.plot(traj.x[:, 0], traj.x[:, 1], label="true")
+    draw_headings(ax, traj.x[:, 0], traj.x[:, 1], traj.x[:, 2], count=16)
     ax.plot(traj.info["estimate_x"], traj.info["estimate_y"], "--", lw=0.8, label="fused estimate")
     fixes = traj.y_measured[::CAMERA_PERIOD, 2:5]
     ax.plot(fixes[:, 0], fixes[:, 1], ".", ms=3, label="camera fixes (1 Hz)")

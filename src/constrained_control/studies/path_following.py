@@ -40,6 +40,7 @@ import numpy as np
 import pandas as pd
 
 from constrained_control.core.actuator import Actuator
+from constrained_control.report.figures import draw_headings
 from constrained_control.robot.path_following import (
     CornerPath,
     NonlinearRecedingHorizonPathFollower,
@@ -257,6 +258,7 @@ def _figures(free: Trajectory, limited: Trajectory, unscheduled: Trajectory,
     ax = fig.subplots()
     for start, traj in runs90.items():
         ax.plot(traj.x[:, 0], traj.x[:, 1], label=str(start))
+        draw_headings(ax, traj.x[:, 0], traj.x[:, 1], traj.x[:, 2], count=8)
     ax.plot([-1.2, 0, 0], [0, 0, 1.5], "k:", lw=0.8)
     ax.set(xlabel="x [m]", ylabel="y [m]", title="Fig 4.14: 90 degree turn")
     ax.set_aspect("equal", adjustable="datalim")
