@@ -317,7 +317,7 @@ class _AugmentedPostureFilter:
     _Q: FloatArray
     _R: FloatArray
 
-    def _setup(
+    def __init__(
         self,
         nominal: OdometryParameters,
         increment_variance: Any,
@@ -506,15 +506,6 @@ class AugmentedCalibrationFilter(_AugmentedPostureFilter):
 
     n_factors = 2
 
-    def __init__(
-        self,
-        nominal: OdometryParameters,
-        increment_variance: Any,
-        factor_variance: Any,
-        measurement_covariance: Any,
-    ) -> None:
-        self._setup(nominal, increment_variance, factor_variance, measurement_covariance)
-
     def odometry(self, mean: FloatArray, increments: Any) -> tuple[float, float]:
         """``(u1, u2)`` of (4.16) at the estimated factors."""
         d_r, d_l = _increments(increments)
@@ -596,15 +587,6 @@ class OneStepCalibrationFilter(_AugmentedPostureFilter):
     """
 
     n_factors = 3
-
-    def __init__(
-        self,
-        nominal: OdometryParameters,
-        increment_variance: Any,
-        factor_variance: Any,
-        measurement_covariance: Any,
-    ) -> None:
-        self._setup(nominal, increment_variance, factor_variance, measurement_covariance)
 
     def odometry(self, mean: FloatArray, increments: Any) -> tuple[float, float]:
         """``(u1, u2)`` of (4.4) with the gains and wheel base scaled by the estimated factors."""

@@ -214,7 +214,32 @@ class FollowerState:
     scaling_plan: Any
 
 
-class RecedingHorizonPathFollower(Controller):
+class _RecedingHorizonFollower(Controller):
+    """The settings both receding-horizon followers share, validated once."""
+
+    path: Any
+    desired_velocity: float
+    polytope: Any
+    horizon: int
+    input_weight: float
+    heading_weight: float
+
+    def _set_common(
+        self, path: Any, desired_velocity: float, polytope: Any, sample_time: float,
+        horizon: int, input_weight: float, heading_weight: float,
+    ) -> None:
+        self.path = path
+        self.desired_velocity = as_positive(desired_velocity, "desired_velocity")
+        self.polytope = polytope
+        self.sample_time = as_positive(sample_time, "sample_time")
+        if int(horizon) < 1:
+            raise InvalidArgumentError("horizon", "an integer >= 1", horizon)
+        self.horizon = int(horizon)
+        self.input_weight = as_positive(input_weight, "input_weight")
+        self.heading_weight = as_positive(heading_weight, "heading_weight", allow_zero=True)
+
+
+class RecedingHorizonPathFollower(_RecedingHorizonFollower):
     """The linear receding-horizon path follower with velocity scaling (4.52)-(4.69).
 
     On the linearized model (4.53)-(4.54) with ``omega = v phi`` the quadratic criterion
@@ -281,15 +306,8 @@ class RecedingHorizonPathFollower(Controller):
         heading_weight: float = 0.02,
         scheduling: bool = True,
     ) -> None:
-        self.path = path
-        self.desired_velocity = as_positive(desired_velocity, "desired_velocity")
-        self.polytope = polytope
-        self.sample_time = as_positive(sample_time, "sample_time")
-        if int(horizon) < 1:
-            raise InvalidArgumentError("horizon", "an integer >= 1", horizon)
-        self.horizon = int(horizon)
-        self.input_weight = as_positive(input_weight, "input_weight")
-        self.heading_weight = as_positive(heading_weight, "heading_weight", allow_zero=True)
+        self._set_common(path, desired_velocity, polytope, sample_time, horizon, input_weight,
+                         heading_weight)
         self.scheduling = bool(scheduling)
         self._build()
 
@@ -383,7 +401,7 @@ class RecedingHorizonPathFollower(Controller):
                 "omega": v * float(phi[0]), "n_hat": n_hat}
 
 
-class NonlinearRecedingHorizonPathFollower(Controller):
+class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
     """The nonlinear receding-horizon path follower (4.46)-(4.51), solved on line with CasADi.
 
     The predictions iterate the local-corner model (4.46) (the sampled model (4.2) without the
@@ -434,15 +452,8 @@ class NonlinearRecedingHorizonPathFollower(Controller):
         heading_weight: float = 0.02,
         max_iterations: int = 50,
     ) -> None:
-        self.path = path
-        self.desired_velocity = as_positive(desired_velocity, "desired_velocity")
-        self.polytope = polytope
-        self.sample_time = as_positive(sample_time, "sample_time")
-        if int(horizon) < 1:
-            raise InvalidArgumentError("horizon", "an integer >= 1", horizon)
-        self.horizon = int(horizon)
-        self.input_weight = as_positive(input_weight, "input_weight")
-        self.heading_weight = as_positive(heading_weight, "heading_weight", allow_zero=True)
+        self._set_common(path, desired_velocity, polytope, sample_time, horizon, input_weight,
+                         heading_weight)
         self.max_iterations = int(max_iterations)
         self._build()
 
