@@ -655,10 +655,20 @@ class MPCProblem:
         full_A = np.hstack([np.zeros((N2 * na, nv)), np.eye(N2 * na)])
         full_K = np.zeros((N2 * na, npar))
         plant_rows = (np.arange(N2)[:, None] * na + np.arange(n)[None, :]).ravel()
+        input_A, input_K = pad(dense.input_A), dense.input_K
+        if aug.delta_input:
+            # u(k+i) is the input-memory part of xa(k+i+1) (2.199): one entry per row, so the
+            # magnitude rows become variable bounds on the states, instead of the condensed
+            # form's dense cumulative sums of the moves (N2^2/2 entries that fill the KKT)
+            moves = Nu + 1
+            input_A = np.zeros((moves * m, nw))
+            stage_rows = np.arange(moves * m)
+            input_A[stage_rows, nv + (stage_rows // m) * na + (na - m) + stage_rows % m] = 1.0
+            input_K = np.zeros((moves * m, npar))
         maps = HorizonMaps(
             n_moves=nw, n_parameters=npar, n_inputs=m, n_outputs=p_out, n_plant=n,
             horizon=N2, control_horizon=Nu, sample_time=self.sample_time,
-            input_A=pad(dense.input_A), input_K=dense.input_K,
+            input_A=input_A, input_K=input_K,
             rate_A=pad(dense.rate_A), rate_K=dense.rate_K,
             state_A=full_A[plant_rows], state_K=full_K[plant_rows],
             output_matrix=dense.output_matrix, reference_K=dense.reference_K,
