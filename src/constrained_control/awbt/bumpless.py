@@ -6,7 +6,9 @@ active controller applies, so that switching causes no transient. Three tools:
 - **initial conditions**: at the switch, set the latent controller's state so that its recent
   outputs equal the applied ones: for the discrete PI (2.70)-(2.71)
   (:func:`pi_initial_condition`) and for an ``n_c``-order controller from ``n_c`` samples of
-  data history (2.72)-(2.82) (:func:`bumpless_state`);
+  data history (2.72)-(2.82) (:func:`bumpless_state`); :class:`FadingTransfer` is the
+  first-order case added to any controller's output (the difference fades out after the
+  switch);
 - **dynamic transfer** (Graebe and Ahlén): a tracking loop makes the latent controller's
   output follow the active one, ``u_L = T_L C_L/(R_L + S_L C_L) u_A + R_L C_L/(R_L + S_L C_L) e``
   (2.83) (:class:`TrackingLoop`); a :class:`Switcher` of two tracking loops is the
@@ -188,6 +190,76 @@ def bumpless_state(
     E_stack = E[::-1].reshape(-1)
     solution, *_ = np.linalg.lstsq(H_cal, U_A - J_cal @ E_stack, rcond=None)     # (2.82)
     return np.asarray(solution, dtype=float)
+
+
+@dataclass(frozen=True)
+class FadingTransfer:
+    """A fading transfer state that makes a new controller start at the applied input (2.82).
+
+    The simplest use of bumpless transfer by initial conditions: a first-order transfer state
+    ``d`` per input channel is added to the output ``u_L`` of the controller that takes over,
+    ``u = u_L + d``, with ``d(k+1) = lambda d(k)``, ``lambda = exp(-T / transfer_time)``.
+    In the form (2.74)-(2.75) it is the controller ``F = lambda, G = 0, H = 1, J = 1`` of
+    order ``n_c = 1`` per channel whose "error" input is ``u_L``; at the switch its state is
+    set by (2.82), :func:`bumpless_state`, so that its output equals the applied input:
+    ``d = u_A - u_L``. Afterwards the difference between the two controllers fades out with
+    the time constant ``transfer_time`` instead of jumping. It needs no access to the
+    controllers' internals (any controller, linear or not, a plan, a posture law).
+
+    Parameters
+    ----------
+    sample_time : float
+        ``T`` [s].
+    transfer_time : float
+        Time constant of the fading [s].
+
+    Examples
+    --------
+    >>> transfer = FadingTransfer(0.1, 1.0)
+    >>> d = transfer.start(applied=[1.0, 0.5], latent_output=[0.2, 0.5])
+    >>> d                                          # u_L + d equals u_A at the switch
+    array([0.8, 0. ])
+    >>> transfer.fade(d).round(4)                   # lambda = exp(-0.1)
+    array([0.7239, 0.    ])
+    """
+
+    sample_time: float
+    transfer_time: float
+
+    def __post_init__(self) -> None:
+        for name in ("sample_time", "transfer_time"):
+            value = getattr(self, name)
+            if (not isinstance(value, (int, float, np.floating, np.integer))
+                    or not np.isfinite(value) or value <= 0):
+                raise InvalidArgumentError(name, "a finite number > 0", value)
+
+    @property
+    def decay(self) -> float:
+        """``lambda = exp(-T / transfer_time)``."""
+        return float(np.exp(-float(self.sample_time) / float(self.transfer_time)))
+
+    def start(self, applied: Any, latent_output: Any) -> FloatArray:
+        """``d`` at the switch: (2.82) with ``n_c = 1`` per channel, ``d = u_A - u_L``.
+
+        Parameters
+        ----------
+        applied : array_like, shape (nu,)
+            ``u_A``: the input the active controller applied at the switching sample.
+        latent_output : array_like, shape (nu,)
+            ``u_L``: the output of the controller that takes over, at the same sample.
+        """
+        u_a = np.atleast_1d(np.asarray(applied, dtype=float))
+        u_l = np.atleast_1d(np.asarray(latent_output, dtype=float))
+        if u_a.ndim != 1 or u_l.shape != u_a.shape:
+            raise DimensionError("latent_output", f"shape {u_a.shape} (that of applied)",
+                                 u_l.shape)
+        lam = [[self.decay]]
+        return np.array([bumpless_state(lam, [[0.0]], [[1.0]], [[1.0]], [[u_a[i]]],
+                                        [[u_l[i]]])[0] for i in range(u_a.size)])  # (2.82)
+
+    def fade(self, offset: Any) -> FloatArray:
+        """``d(k+1) = lambda d(k)`` (the transfer state's own dynamics, ``F = lambda``)."""
+        return self.decay * np.asarray(offset, dtype=float)
 
 
 # -- dynamic transfer -----------------------------------------------------------------------

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from constrained_control.awbt.bumpless import Switcher, SwitcherState, bumpless_state
+from constrained_control.awbt.bumpless import FadingTransfer, Switcher, SwitcherState
 from constrained_control.core.controller import Controller
 from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
 from constrained_control.core.validation import FloatArray, as_positive, as_vector
@@ -130,8 +130,9 @@ class GoalPostureController(Controller):
         self.period_samples = round(ratio)
         self.transfer_time = (None if transfer_time is None
                               else as_positive(transfer_time, "transfer_time"))
-        self.decay = (0.0 if self.transfer_time is None
-                      else math.exp(-self.sample_time / self.transfer_time))
+        self.fading = (None if self.transfer_time is None
+                       else FadingTransfer(self.sample_time, self.transfer_time))
+        self.decay = 0.0 if self.fading is None else self.fading.decay
 
     def _morin_samson(self, state: PostureState, error: FloatArray) -> FloatArray:
         offset = state.sample % self.period_samples
@@ -148,9 +149,9 @@ class GoalPostureController(Controller):
 
     def _transfer(self, state: PostureState, error: FloatArray, applied: FloatArray) -> FloatArray:
         # (2.82) with nc = 1 per wheel: xc = H_cal^-1 (u_A - J_cal e), e = u_MS
-        u_ms = self._morin_samson(state, error)
-        return np.array([bumpless_state([[self.decay]], [[0.0]], [[1.0]], [[1.0]],
-                                        [[applied[i]]], [[u_ms[i]]])[0] for i in range(2)])
+        if self.fading is None:
+            return np.zeros(2)
+        return self.fading.start(applied, self._morin_samson(state, error))
 
     def set_active(self, state: PostureState, active: bool) -> PostureState:
         """The Switcher's role call: becoming active starts the first period (4.72) now."""
