@@ -21,7 +21,7 @@ from constrained_control.awbt.statespace import (
 )
 from constrained_control.core.actuator import Actuator
 from constrained_control.core.controller import Controller, ControllerRunner
-from constrained_control.core.plant import LinearPlant, NonlinearPlant
+from constrained_control.core.plant import InputSaturatedPlant, LinearPlant, NonlinearPlant
 from constrained_control.core.polytope import Polytope
 from constrained_control.core.timebase import Continuous, Discrete
 from constrained_control.lti.statespace import StateSpace, discretize
@@ -40,6 +40,7 @@ __all__ = [
     "ControllerRunner",
     "Discrete",
     "GaussianNoise",
+    "InputSaturatedPlant",
     "LinearPlant",
     "NonlinearPlant",
     "Polytope",

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import constrained_control as cc
+from constrained_control.core.errors import ArgumentTypeError, DimensionError
 from constrained_control.lti.statespace import as_statespace, to_control
 
 
@@ -99,3 +100,29 @@ def test_closed_loop_matches_python_control_feedback():
     np.testing.assert_allclose(
         np.sort_complex(np.linalg.eigvals(acl)), np.sort_complex(reference), atol=1e-8
     )
+
+
+def test_input_saturated_plant_clips_then_adds_the_load_behind_the_stage():
+    tank = cc.LinearPlant([[-0.5]], [[2.0]], [[1.0]], [[0.25]])
+    stage = cc.Actuator(0.0, 1.0)
+    valve = cc.InputSaturatedPlant(tank, stage, load=lambda t: [-0.3] if t >= 1.0 else [0.0])
+    x = np.array([0.2])
+    for t, u in ((0.0, 3.0), (1.0, 3.0), (1.0, -2.0), (2.0, 0.4)):
+        clipped = min(max(u, 0.0), 1.0) + (-0.3 if t >= 1.0 else 0.0)
+        np.testing.assert_allclose(valve.step(x, np.array([u]), 0.1, t),
+                                   tank.step(x, np.array([clipped]), 0.1, t), atol=1e-15)
+        np.testing.assert_allclose(valve.measure(t, x, np.array([u])),
+                                   tank.measure(t, x, np.array([clipped])), atol=1e-15)
+    assert (valve.n_states, valve.n_inputs, valve.n_outputs) == (1, 1, 1)
+
+
+def test_input_saturated_plant_rejects_bad_arguments():
+    tank = cc.LinearPlant([[-0.5]], [[2.0]], [[1.0]])
+    with pytest.raises(ArgumentTypeError, match="plant"):
+        cc.InputSaturatedPlant("tank", cc.Actuator(0.0, 1.0))
+    with pytest.raises(ArgumentTypeError, match="stage"):
+        cc.InputSaturatedPlant(tank, (0.0, 1.0))
+    with pytest.raises(DimensionError, match="stage"):
+        cc.InputSaturatedPlant(tank, cc.Actuator([0.0, 0.0], [1.0, 1.0]))
+    with pytest.raises(ArgumentTypeError, match="load"):
+        cc.InputSaturatedPlant(tank, cc.Actuator(0.0, 1.0), load=0.3)

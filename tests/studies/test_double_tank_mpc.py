@@ -54,7 +54,7 @@ def test_unconstrained_poles_reproduce_details_1_8b(result):
 
 def test_comparison_table_is_complete_and_consistent(result):
     frame = result.data["comparison"]
-    assert len(frame) == 12
+    assert len(frame) == 18  # 6 controllers x 3 actuator models
     assert np.all(np.isfinite(frame.to_numpy()))
     # without anti-windup the pole-placement loop overshoots about 50 % (Fig 2.26 (d))
     assert frame.loc[("AWBT no AWBT", "magnitude"), "overshoot (%)"] > 40
@@ -62,3 +62,55 @@ def test_comparison_table_is_complete_and_consistent(result):
     checks = {c.quantity: c for c in result.checks}
     assert checks["Fig 2.27 MPC (disturbance model) overshoots less than AWBT Mc"].holds
     assert set(result.figures) == {"fig_2_27", "fig_2_28"}
+
+
+def test_rate_limiter_before_the_saturation_is_what_winds_the_awbt_loop_up(result):
+    # L1829-1833: under rate saturation the AWBT loop overshoots excessively; with the
+    # saturation first the applied input never leaves [0, 1] and the effect is small
+    frame = result.data["comparison"]
+    os = frame["overshoot (%)"]
+    for design in ("AWBT Mc", "AWBT Ms"):
+        assert os[(design, study.RATE_FIRST)] - os[(design, study.MAGNITUDE)] > 5.0
+        assert abs(os[(design, study.SATURATION_FIRST)] - os[(design, study.MAGNITUDE)]) < 2.0
+
+
+def test_feasible_commands_make_the_two_actuator_orders_equal():
+    # the MPC commands inside both limits, so neither order of rate limit and saturation acts:
+    # the two chains must give the same run (an invariant of InputSaturatedPlant + Actuator)
+    experiment = study.tank.full_experiment(period=study.PERIOD)
+    runs = []
+    for label in (study.RATE_FIRST, study.SATURATION_FIRST):
+        plant, limits, scenario = study.actuator_chain(label, experiment)
+        runs.append(study.simulate(plant, study.controller(), limits, scenario,
+                                   record_info=False))
+    np.testing.assert_allclose(runs[0].y, runs[1].y, atol=1e-12)
+    np.testing.assert_allclose(runs[0].u_applied, runs[1].u_applied, atol=1e-12)
+
+
+def test_rate_first_chain_lets_the_limiter_leave_the_magnitude_limits():
+    experiment = study.tank.full_experiment(period=study.PERIOD)
+    plant, limits, scenario = study.actuator_chain(study.RATE_FIRST, experiment)
+    ms = study.pole_placement.controllers(0.5)["Ms"]
+    fed = study.ModelledSaturationFeedback(ms, study.actuator(rate=False))
+    run = study.simulate(plant, fed, limits, scenario, record_info=False)
+    v = run.u_applied[:, 0]
+    assert v.max() > 2.0 and v.min() < -1.0  # the limiter's own state winds up
+    assert np.max(np.abs(np.diff(v))) <= 0.5 / 3 + 1e-12  # rate limit 1/3 per second at 0.5 s
+    # the plant saw clip(v) plus the load behind it: rebuild y from the tank alone
+    tank = study.tank.plant()
+    x = np.zeros(2)
+    for k in range(len(run.t) - 1):
+        np.testing.assert_allclose(run.x[k], x, atol=1e-9)
+        load = -0.65 if run.t[k] >= 2 * study.PERIOD - 1e-9 else 0.0
+        x = tank.step(x, np.clip(run.u_applied[k], 0.0, 1.0) + load, 0.5)
+        if abs(run.t[k + 1] - study.PERIOD) < 1e-9:
+            x = x + np.array([0.0, 0.5])
+
+
+def test_integral_weight_sensitivity_shows_the_trade_off():
+    table = study.integral_weight_sensitivity(0.5, weights=(3e-5, 1e-3))
+    small, fitted = table.loc["3e-05"], table.loc["0.001"]
+    # a small q_z avoids the overshoot but leaves the load unrejected after 250 s; the fitted
+    # one rejects it and overshoots (the note of the result)
+    assert small["unconstrained overshoot (%)"] < 15 < fitted["unconstrained overshoot (%)"]
+    assert small["unconstrained y at 749 s"] < 0.9 < 0.99 < fitted["unconstrained y at 749 s"]

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from constrained_control.core.actuator import Actuator
 from constrained_control.core.errors import (
     ArgumentTypeError,
     DimensionError,
@@ -270,3 +271,70 @@ class NonlinearPlant(Plant):
             state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             time += h
         return state
+
+
+class InputSaturatedPlant(Plant):
+    """A plant whose input first passes through the magnitude limits of an actuator stage.
+
+    With the simulator's actuator carrying only a rate limit, this models the chain *rate
+    limiter, then magnitude saturation* (Simulink's Rate Limiter block followed by a
+    Saturation block): the rate limiter's output may leave the magnitude limits and must travel
+    back at the limited rate before the saturated input moves — a second windup that an
+    anti-windup loop fed only the magnitude saturation does not see (thesis L1829-1833,
+    DETAILS.md 1.8(c)). :class:`~constrained_control.core.actuator.Actuator` itself models the
+    other order (saturation, then rate limit): its applied input never leaves the limits.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant behind the stage.
+    stage : Actuator
+        The stage whose :meth:`~constrained_control.core.actuator.Actuator.saturate` is applied
+        to every input (its rate limit, if any, is not used here).
+    load : callable, optional
+        ``load(t) -> array`` added to the input *after* the stage. A scenario's ``loads`` are
+        added by the simulator to the applied input, i.e. before this stage; a load that acts
+        behind the saturation (the double tank's, DETAILS.md 1.6) goes here instead.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from constrained_control.core.actuator import Actuator
+    >>> tank = LinearPlant([[-1.0]], [[1.0]], [[1.0]])
+    >>> valve = InputSaturatedPlant(tank, Actuator(0.0, 1.0))
+    >>> bool(np.allclose(valve.step(np.zeros(1), np.array([5.0]), 0.1),
+    ...                  tank.step(np.zeros(1), np.ones(1), 0.1)))
+    True
+    """
+
+    def __init__(
+        self, plant: Plant, stage: Actuator,
+        load: Callable[[float], Any] | None = None,
+    ) -> None:
+        if not isinstance(plant, Plant):
+            raise ArgumentTypeError("plant", "a Plant", plant)
+        if not isinstance(stage, Actuator):
+            raise ArgumentTypeError("stage", "an Actuator", stage)
+        if stage.size != plant.n_inputs:
+            raise DimensionError("stage", f"an Actuator of {plant.n_inputs} inputs", stage.size)
+        if load is not None and not callable(load):
+            raise ArgumentTypeError("load", "a callable load(t) -> array, or None", load)
+        self.plant, self.stage, self.load = plant, stage, load
+        self.n_states, self.n_inputs, self.n_outputs = (
+            plant.n_states, plant.n_inputs, plant.n_outputs)
+        self.timebase = plant.timebase
+        self.state_names = plant.state_names
+        self.input_names = plant.input_names
+        self.output_names = plant.output_names
+
+    def _input(self, t: float, u: FloatArray) -> FloatArray:
+        held = self.stage.saturate(u)
+        if self.load is not None:
+            held = held + as_vector(self.load(t), "load(t)", self.n_inputs)
+        return held
+
+    def measure(self, t: float, x: FloatArray, u_prev: FloatArray) -> FloatArray:
+        return self.plant.measure(t, x, self._input(t, u_prev))
+
+    def step(self, x: FloatArray, u: FloatArray, dt: float, t: float = 0.0) -> FloatArray:
+        return self.plant.step(x, self._input(t, u), dt, t)

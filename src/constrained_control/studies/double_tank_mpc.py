@@ -20,9 +20,13 @@ Reconstructions (the thesis text lost them; DETAILS.md section 1.8):
   performance to the pole placement controller", L1826-1828);
 * the estimator is a current observer with both poles at ``exp(-0.2549 Ts)``, the observer
   poles of the pole-placement design (DETAILS 1.7);
-* the AWBT loop is fed back the magnitude-saturated command only, while the plant receives the
-  magnitude- and rate-limited one ("AWBT feedback does not compensate for rate saturation",
-  1.8c); the AWBT design shown in Fig 2.27 is Mc (1.7 reconstruction), all designs are tabulated;
+* the actuator of Fig 2.27 is a rate limiter followed by the magnitude saturation (1.8c): the
+  limiter's output may leave ``[0, 1]`` and must return at the limited rate before the plant
+  input moves; the AWBT loop is fed back the magnitude-saturated command only ("AWBT feedback
+  does not compensate for rate saturation", L1832). The other order (saturation, then rate
+  limit, which is what :class:`~constrained_control.core.actuator.Actuator` models) is
+  tabulated beside it: there the rate limit barely changes the AWBT loops. The AWBT design
+  shown in Fig 2.27 is Mc (1.7 reconstruction); all designs are tabulated;
 * Fig 2.28's reference is lost: we use ``r = 0.5`` from 0 s and ``r = 1`` from 250 s. A downward
   step is not used: the tank drains too slowly for ``y <= r`` to stay feasible inside the 50 s
   preview (the controller would then soften the constraint, see ``docs/infeasibility.md``).
@@ -41,6 +45,7 @@ Examples
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -48,6 +53,7 @@ import pandas as pd
 
 from constrained_control.awbt.saturation_model import ModelledSaturationFeedback
 from constrained_control.core.actuator import Actuator
+from constrained_control.core.plant import InputSaturatedPlant, Plant
 from constrained_control.core.timebase import Discrete
 from constrained_control.lti.statespace import StateSpace, discretize
 from constrained_control.mpc.constraints import ReferenceShaping
@@ -70,6 +76,7 @@ OBSERVER_POLE = -0.2549  # the pole-placement observer poles (DETAILS 1.7)
 PERIOD = 250.0  # the 750 s experiment of Fig 2.27
 AWBT_DESIGN = "Mc"  # the design drawn in Fig 2.27 (DETAILS 1.8c guess)
 FIG_2_28_REFERENCE = [(0.0, 0.5), (250.0, 1.0)]  # reconstruction (the thesis's is lost)
+MPC_WITH_INFO = ("MPC (integral state)",)  # runs whose solver info is kept (limit check)
 
 
 def actuator(rate: bool = True) -> Actuator:
@@ -130,42 +137,139 @@ def closed_loop_poles(integral_weight: float = INTEGRAL_WEIGHT) -> np.ndarray:
     return np.sort_complex(np.log(eig) / SAMPLE_TIME)
 
 
-def _metrics(run: Trajectory, twin: Trajectory) -> dict[str, float]:
+MAGNITUDE, RATE_FIRST, SATURATION_FIRST = (
+    "magnitude", "rate limiter, then saturation", "saturation, then rate limit")
+
+
+def actuator_chain(
+    label: str, experiment: Scenario
+) -> tuple[Plant, Actuator, Scenario]:
+    """Plant, simulator actuator and scenario for one actuator model of Fig 2.27.
+
+    * ``"magnitude"``: ``u in [0, 1]`` only;
+    * ``"saturation, then rate limit"``: :class:`Actuator` with both limits — the applied input
+      never leaves ``[0, 1]``, so the rate limit delays a reversal by at most 3 s;
+    * ``"rate limiter, then saturation"`` (our reading of Fig 2.27, DETAILS 1.8(c)): the rate
+      limiter acts on the command and its output may leave ``[0, 1]``; the saturation follows
+      (:class:`~constrained_control.core.plant.InputSaturatedPlant`), and the load of the
+      experiment acts behind it, as in every other run.
+    """
+    if label == MAGNITUDE:
+        return tank.plant(), actuator(rate=False), experiment
+    if label == SATURATION_FIRST:
+        return tank.plant(), actuator(rate=True), experiment
+    if label != RATE_FIRST:
+        raise ValueError(label)
+    limiter = Actuator(-np.inf, np.inf, rate_lower=-1 / FULL_CHANGE_TIME,
+                       rate_upper=1 / FULL_CHANGE_TIME)
+    plant = InputSaturatedPlant(tank.plant(), actuator(rate=False),
+                                load=lambda t: experiment.load_array(np.array([t]), 1)[0])
+    return plant, limiter, replace(experiment, loads=[])
+
+
+def _metrics(run: Trajectory, twin: Trajectory, common: Trajectory) -> dict[str, float]:
     y, yu = run.y[:, 0], twin.y[:, 0]
     reference = run.t < PERIOD
     return {
         "overshoot (%)": 100 * overshoot(y[reference], final=1.0, initial=0.0),
         "index (2.190)": performance_index(y, yu, run.t),
+        "index vs unconstrained pole placement": performance_index(
+            y, np.interp(run.t, common.t, common.y[:, 0]), run.t),
         "peak output": float(np.max(y[reference])),
     }
 
 
-def comparison(awbt_sample_time: float) -> tuple[pd.DataFrame, dict[str, Trajectory]]:
-    """Overshoot and index for every controller, magnitude only and magnitude + rate."""
-    plant = tank.plant()
+def _mpc_runs(
+    name: str, build: Any, chains: tuple[str, ...], experiment: Scenario, common: Trajectory
+) -> tuple[dict[tuple[str, str], dict[str, float]], dict[str, Trajectory], Trajectory]:
+    """One predictive controller under each actuator model: rows, runs and its twin."""
+    twin = simulate_unconstrained(tank.plant(), build(), experiment, record_info=False)
+    rows, runs = {}, {}
+    for label in chains:
+        plant, limits, scenario = actuator_chain(label, experiment)
+        ctrl = build(actuator(rate=False) if label == MAGNITUDE else actuator(rate=True))
+        run = simulate(plant, ctrl, limits, scenario, record_info=name in MPC_WITH_INFO)
+        rows[(name, label)] = _metrics(run, twin, common)
+        runs[f"{name} {label}"] = run
+    return rows, runs, twin
+
+
+def _common_loop(awbt_sample_time: float, experiment: Scenario) -> Trajectory:
+    """The unconstrained pole-placement loop every index can be taken against."""
+    unconstrained = pole_placement.controllers(awbt_sample_time)["no AWBT"]
+    return simulate_unconstrained(tank.plant(), unconstrained, experiment, record_info=False)
+
+
+def comparison(
+    awbt_sample_time: float, chains: tuple[str, ...] = (MAGNITUDE, RATE_FIRST, SATURATION_FIRST),
+) -> tuple[pd.DataFrame, dict[str, Trajectory]]:
+    """Overshoot and indices for every controller under each actuator model of ``chains``.
+
+    ``index (2.190)`` is against each controller's own unconstrained loop; ``index vs
+    unconstrained pole placement`` against one common loop, the unconstrained pole-placement
+    controller (a second reading of "performance similar to the best AWBT", L1829-1831).
+    """
     experiment = tank.full_experiment(period=PERIOD)
-    magnitude, both = actuator(rate=False), actuator(rate=True)
+    magnitude = actuator(rate=False)
     rows: dict[tuple[str, str], dict[str, float]] = {}
     runs: dict[str, Trajectory] = {}
-    mpcs = {"MPC (integral state)": controller, "MPC (disturbance model)":
-            disturbance_model_controller}
+    common = _common_loop(awbt_sample_time, experiment)
+    mpcs = {"MPC (integral state)": controller,
+            "MPC (disturbance model)": disturbance_model_controller}
     for name, build in mpcs.items():
-        twin = simulate_unconstrained(plant, build(), experiment, record_info=False)
-        for label, limits in (("magnitude", magnitude), ("magnitude + rate", both)):
-            run = simulate(plant, build(limits), limits, experiment)
-            rows[(name, label)] = _metrics(run, twin)
-            runs[f"{name} {label}"] = run
-    awbt = pole_placement.controllers(awbt_sample_time)
-    twin = simulate_unconstrained(plant, awbt["no AWBT"], experiment, record_info=False)
-    for name, ctrl in awbt.items():
-        for label, limits in (("magnitude", magnitude), ("magnitude + rate", both)):
-            wrapped = ModelledSaturationFeedback(ctrl, magnitude) if limits.has_rate_limit else ctrl
-            run = simulate(plant, wrapped, limits, experiment, record_info=False)
-            rows[(f"AWBT {name}", label)] = _metrics(run, twin)
+        more_rows, more_runs, _ = _mpc_runs(name, build, chains, experiment, common)
+        rows.update(more_rows)
+        runs.update(more_runs)
+    for name, ctrl in pole_placement.controllers(awbt_sample_time).items():
+        for label in chains:
+            plant, limits, scenario = actuator_chain(label, experiment)
+            # the AW loop sees the magnitude saturation only (L1832, DETAILS 1.8(c))
+            fed = ctrl if label == MAGNITUDE else ModelledSaturationFeedback(ctrl, magnitude)
+            run = simulate(plant, fed, limits, scenario, record_info=False)
+            rows[(f"AWBT {name}", label)] = _metrics(run, common, common)
             runs[f"AWBT {name} {label}"] = run
     frame = pd.DataFrame(rows).T
     frame.index.names = ["controller", "actuator"]
     return frame, runs
+
+
+def integral_weight_sensitivity(
+    awbt_sample_time: float, weights: tuple[float, ...] = (3e-5, 1e-4, 3e-4, 1e-3, 3e-3)
+) -> pd.DataFrame:
+    """How the guessed ``q_z`` (DETAILS 1.8(b)) moves the integral-state MPC's numbers.
+
+    Per weight: the unconstrained step overshoot, the index (2.190) of the unconstrained loop
+    against the unconstrained pole-placement loop over the full experiment (the fit criterion
+    of ``q_z``), the output at the end of the load window (how much of the load is rejected),
+    and under the Fig 2.27 actuator the overshoot and the magnitude-only index.
+
+    Examples
+    --------
+    >>> table = integral_weight_sensitivity(0.5, weights=(1e-3,))
+    >>> round(float(table.loc["0.001", "unconstrained overshoot (%)"]), 1)
+    44.3
+    """
+    experiment = tank.full_experiment(period=PERIOD)
+    common = _common_loop(awbt_sample_time, experiment)
+    rows = {}
+    for weight in weights:
+        def build(limits: Actuator | None = None, weight: float = weight) -> Any:
+            return controller(limits, integral_weight=weight)
+
+        metrics, _, twin = _mpc_runs("MPC", build, (MAGNITUDE, RATE_FIRST), experiment, common)
+        step = twin.t < PERIOD
+        rows[f"{weight:g}"] = {
+            "unconstrained overshoot (%)": 100 * overshoot(twin.y[step, 0], final=1.0,
+                                                           initial=0.0),
+            "unconstrained vs pole placement": performance_index(
+                twin.y[:, 0], np.interp(twin.t, common.t, common.y[:, 0]), twin.t),
+            "unconstrained y at 749 s": float(twin.y[-1, 0]),
+            "overshoot, Fig 2.27 actuator (%)": metrics[("MPC", RATE_FIRST)]["overshoot (%)"],
+            "index (2.190), magnitude": metrics[("MPC", MAGNITUDE)]["index (2.190)"],
+        }
+    out = pd.DataFrame(rows).T
+    out.index.name = "q_z"
+    return out
 
 
 def fig_2_28_run(duration: float = 500.0) -> Trajectory:
@@ -183,19 +287,19 @@ def _figures(runs: dict[str, Trajectory], constrained: Trajectory) -> dict[str, 
 
     figs: dict[str, Any] = {}
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    mpc = runs["MPC (integral state) magnitude + rate"]
-    awbt = runs[f"AWBT {AWBT_DESIGN} magnitude + rate"]
-    alt = runs["MPC (disturbance model) magnitude + rate"]
+    mpc = runs[f"MPC (integral state) {RATE_FIRST}"]
+    awbt = runs[f"AWBT {AWBT_DESIGN} {RATE_FIRST}"]
+    alt = runs[f"MPC (disturbance model) {RATE_FIRST}"]
+    plant_input = actuator(rate=False).saturate  # behind the rate limiter (DETAILS 1.8(c))
     top.plot(mpc.t, mpc.y[:, 0], label="MPC (integral state)")
     top.plot(alt.t, alt.y[:, 0], "-.", label="MPC (disturbance model)")
     top.plot(awbt.t, awbt.y[:, 0], "--", label=f"AWBT pole placement ({AWBT_DESIGN})")
     top.set(ylabel="output", xlim=(0, 3 * PERIOD), ylim=(0, 1.6))
     top.legend(fontsize="small")
-    bottom.plot(mpc.t, mpc.u_applied[:, 0])
-    bottom.plot(alt.t, alt.u_applied[:, 0], "-.")
-    bottom.plot(awbt.t, awbt.u_applied[:, 0], "--")
-    bottom.set(xlabel="time (s)", ylabel="input", ylim=(-0.05, 1.05))
-    fig.suptitle("Fig 2.27: magnitude and rate saturation")
+    for run, style in ((mpc, "-"), (alt, "-."), (awbt, "--")):
+        bottom.plot(run.t, plant_input(run.u_applied)[:, 0], style)
+    bottom.set(xlabel="time (s)", ylabel="plant input", ylim=(-0.05, 1.05))
+    fig.suptitle("Fig 2.27: rate limiter, then magnitude saturation")
     fig.tight_layout()
     figs["fig_2_27"] = fig
 
@@ -232,9 +336,11 @@ def run(quick: bool = False) -> StudyResult:
     def value(name: str, label: str, key: str) -> float:
         return float(frame.loc[(name, label), key])
 
-    both, mag = "magnitude + rate", "magnitude"
+    both, mag = RATE_FIRST, MAGNITUDE
     awbt_names = [f"AWBT {n}" for n in ("Mk", "Ms", "Mc")]
     best_awbt = min(value(n, mag, "index (2.190)") for n in awbt_names)
+    common = "index vs unconstrained pole placement"
+    best_awbt_common = min(value(n, mag, common) for n in awbt_names)
     for short, name in (("integral state", "MPC (integral state)"),
                         ("disturbance model", "MPC (disturbance model)")):
         ours[f"Fig 2.27 MPC ({short}) overshoots less than AWBT {AWBT_DESIGN}"] = _verdict(
@@ -242,11 +348,13 @@ def run(quick: bool = False) -> StudyResult:
                                                         "overshoot (%)"))
         ours[f"magnitude only: index MPC ({short}) / best AWBT"] = (
             value(name, mag, "index (2.190)") / best_awbt)
+        ours[f"magnitude only: error vs unconstrained pole placement, MPC ({short}) / best "
+             "AWBT"] = value(name, mag, common) / best_awbt_common
     awbt_os = value(f"AWBT {AWBT_DESIGN}", both, "overshoot (%)")
     awbt_os_mag = value(f"AWBT {AWBT_DESIGN}", mag, "overshoot (%)")
     ours[f"AWBT {AWBT_DESIGN} overshoot grows by > 5 points under rate saturation"] = _verdict(
         awbt_os - awbt_os_mag > 5.0)
-    mpc_run = runs["MPC (integral state) magnitude + rate"]
+    mpc_run = runs[f"MPC (integral state) {RATE_FIRST}"]
     limits = actuator()
     within = all(
         limits.contains(mpc_run.u_cmd[k], mpc_run.u_applied[k - 1] if k else None,
@@ -269,8 +377,13 @@ def run(quick: bool = False) -> StudyResult:
     tables = [
         Table(
             "Fig 2.27: overshoot of the reference step (%), index (2.190) against each "
-            "controller's own unconstrained loop, full 750 s experiment",
+            "controller's own unconstrained loop and against the unconstrained pole-placement "
+            "loop, full 750 s experiment, for three actuator models",
             frame.round(4),
+        ),
+        Table(
+            "Sensitivity of the integral-state MPC to the guessed q_z (DETAILS 1.8(b))",
+            integral_weight_sensitivity(awbt_sample_time).round(4),
         ),
         Table(
             "Unconstrained MPC closed-loop poles (continuous equivalent, 1/s)",
@@ -279,10 +392,19 @@ def run(quick: bool = False) -> StudyResult:
     ]
     notes = [
         f"AWBT loops at {awbt_sample_time} s; MPC at {SAMPLE_TIME} s.",
+        "Fig 2.27's actuator is read as a rate limiter followed by the magnitude saturation "
+        "(DETAILS 1.8(c)): the limiter's output leaves [0, 1] when the AWBT controller's "
+        "command does, and must come back at 1/3 per second before the plant input moves; "
+        "the AW loop, fed the magnitude saturation only, does not see it. With the other "
+        "order (saturation, then rate limit: our Actuator) the limit delays a reversal by "
+        "at most 3 s and barely changes the AWBT responses (the tank's time constants are "
+        "about 67 s); both orders are tabulated.",
         "MPC (integral state) is the reconstruction of DETAILS 1.8(b): the integral state "
-        "accumulates r - y during every rise, and unwinding it requires an overshoot, so this "
-        "MPC overshoots more than the AWBT designs; the rate limit of 1/3 per second barely "
-        "changes the AWBT responses (the tank's time constants are about 67 s).",
+        "accumulates r - y during every rise, and q_z z^2 can only be paid back by an "
+        "overshoot. With q_z fitted to the unconstrained pole-placement loop over the full "
+        "experiment (1e-3), its unconstrained loop already overshoots about 44 %; the "
+        "sensitivity table shows that a q_z small enough to avoid that (3e-5) leaves most of "
+        "the load unrejected after 250 s: no q_z gives both.",
         "MPC (disturbance model) gets integral action from an estimated input disturbance "
         "instead; it overshoots less than the AWBT designs and rejects the load fully.",
     ]
