@@ -73,23 +73,32 @@ def test_receding_horizon_law_equals_an_independent_qp():
     np.testing.assert_allclose(plan["phi"], phi.value, atol=1e-5)
 
 
-def test_corner_prediction_matches_the_kinematic_model():
+def _first_crossing(path, posture, v, curvature):
+    """Samples of the exact sampled model (4.2) until the bisector is crossed."""
+    z = np.array(posture, dtype=float)
+    for n in range(1, 101):
+        z = unicycle_step(z, [v, v * curvature], 0.04)
+        if path.past_bisector(*path.frame_errors(z, 0)[:2]):
+            return n
+    return None
+
+
+@pytest.mark.parametrize("timing", ["time", "arc_length"])
+def test_corner_prediction_matches_the_kinematic_model(timing):
     path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
-    follower = RecedingHorizonPathFollower(path, 0.2, LIMITS, horizon=100)
+    follower = RecedingHorizonPathFollower(path, 0.2, LIMITS, horizon=100, corner_timing=timing)
     posture = np.array([-0.6, 0.05, 0.0])
     phi = np.full(100, 0.8)
     gamma = np.full(100, 0.9)
     n_hat = follower.predict_corner(posture, 0, phi, gamma)
-    # simulate the exact sampled model (4.2) with the same velocities
-    z = posture.copy()
-    crossing = None
-    for n in range(1, 101):
-        z = unicycle_step(z, [0.18, 0.18 * 0.8], 0.04)
-        if path.past_bisector(*path.frame_errors(z, 0)[:2]):
-            crossing = n
-            break
+    # "time": the robot at the scaled 0.18 m/s; "arc_length": the predictor's samples at
+    # v_des = 0.2 m/s, the same path (curvature 0.8 1/m) in fewer samples
+    crossing = _first_crossing(path, posture, 0.18 if timing == "time" else 0.2, 0.8)
     # (4.68) drops the sinc factor of (4.2)
     assert crossing is not None and abs(n_hat - crossing) <= 1
+    if timing == "arc_length":  # the arc length to the crossing is the same either way
+        slow = _first_crossing(path, posture, 0.18, 0.8)
+        assert abs(n_hat * 0.2 - slow * 0.18) * 0.04 <= 0.2 * 0.04
 
 
 def test_figure_4_13_times_and_same_path():
@@ -135,3 +144,36 @@ def test_followers_pass_the_conformance_battery(nonlinear):
     # no bumpless start: the followers compute (v, omega) from the posture alone
     check_controller(lambda: kind(path, 0.2, LIMITS, horizon=15), [0.0], [-0.6, 0.1, 0.05],
                      [0.1, 0.2], bumpless=False)
+
+
+def test_nonlinear_rh_falls_back_to_the_shifted_plan_and_stays_inside():
+    from constrained_control.robot.path_following import NonlinearRecedingHorizonPathFollower
+
+    path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
+    follower = NonlinearRecedingHorizonPathFollower(path, 0.2, LIMITS, horizon=20)
+    posture = np.array([-0.3, 0.05, 0.1])
+    plan = np.linspace(4.0, 0.0, 20)  # a sharp plan: the scaling must act
+    state = follower.initial_state([0.0], posture)
+    state = type(state)(0, plan, np.ones(20))
+
+    def broken(**_kwargs):
+        raise RuntimeError("solver crashed")
+
+    follower._solver = broken
+    u = follower.output(state, [0.0], posture)
+    new = follower.update(state, [0.0], posture, u)
+    assert new.status.startswith("fallback")
+    np.testing.assert_array_equal(new.curvature_plan, np.concatenate([plan[1:], plan[-1:]]))
+    assert LIMITS.contains(u, tol=1e-12) and u[1] == pytest.approx(u[0] * plan[1])
+
+
+def test_nonlinear_rh_takes_a_150_degree_turn():
+    from constrained_control.studies.path_following import turn_metrics
+
+    path = CornerPath([0.0, 0.0], 0.0, math.radians(150))
+    traj = follow(path, (-1.0, 0.0, 0.0), 12.0, nonlinear=True)
+    assert set(traj.info["status"]) == {"Solve_Succeeded"}  # no stall, no fallback
+    metrics = turn_metrics(path, traj)
+    assert metrics["overshoot [m]"] < 0.05  # Fig 4.16: "hardly any overshooting"
+    assert metrics["final |d| [m]"] < 0.01
+    assert all(LIMITS.contains(u, tol=1e-9) for u in traj.u_applied)

@@ -195,6 +195,27 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _corner_index(path: CornerPath, frame_posture: Any, phi: Any, velocity: Any,
+                  sample_time: float) -> int:
+    """First sample ``n`` in 1..N whose predicted position is past the bisector (4.68)-(4.69).
+
+    ``frame_posture`` is ``(s, d, theta_e)`` in the frame of section 0, ``phi`` the planned
+    curvatures and ``velocity`` the forward velocity of each sample (a number or N numbers).
+    ``N`` when the prediction does not reach the bisector.
+    """
+    s, d, theta_e = frame_posture
+    phi = np.asarray(phi, dtype=float)
+    T = sample_time
+    v = np.broadcast_to(np.asarray(velocity, dtype=float), phi.shape)
+    omega = v * phi
+    heading = theta_e + T * np.concatenate([[0.0], np.cumsum(omega)[:-1]])  # (4.68)
+    chord = heading + 0.5 * T * omega
+    s_hat = s + T * np.cumsum(v * np.cos(chord))  # (4.68) s(k+n), n = 1..N
+    d_hat = d + T * np.cumsum(v * np.sin(chord))  # (4.68) d(k+n)
+    past = path.past_bisector(s_hat, d_hat)  # (4.69)
+    return int(np.argmax(past)) + 1 if np.any(past) else phi.size
+
+
 @dataclass(frozen=True)
 class FollowerState:
     """State of :class:`RecedingHorizonPathFollower`.
@@ -252,9 +273,8 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
     constant (the predictor uses ``v = v_des``). Each sample (Algorithm 4.3.1, reconstruction):
 
     1. ``(s, d, theta_e)`` relative to the active section;
-    2. predict the posture with the previous ``Phi`` and the scaled velocities
-       ``v(i) = gamma(i) v_des`` (4.68) and find the first predicted sample past the bisector,
-       ``n_hat`` (4.69);
+    2. predict the posture with the previous ``Phi`` (4.68) and find the first predicted
+       sample past the bisector, ``n_hat`` (4.69) (see ``corner_timing``);
     3. the reference headings ``theta_r(k+n)``: the active section's for ``n < n_hat``, the next
        section's after (4.66);
     4. ``Phi`` from (4.62), with the distance feedback scheduled by ``sin(theta_e)/theta_e`` when
@@ -276,12 +296,27 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
     horizon : int
         ``N`` (100: a corner is seen 0.8 m ahead at 0.2 m/s).
     input_weight : float
-        ``lambda`` on ``phi^2``. The thesis prints 0.0001; DETAILS 5.4 found that 0.0075 with
-        scheduling reproduces the 7.6 s of Fig 4.13 (the literal value makes the robot loop).
+        ``lambda`` on ``phi^2``. The thesis prints 0.0001 and ``rho = 0.02``, but its criterion
+        (4.55)-(4.61) is lost, so the effective weights of the reconstructed criterion are
+        calibrated: ``lambda = 0.003``, ``rho = 0.08`` give the 7.6 s and 9.56 s of Fig 4.13
+        (7.54 s, 9.52 s) and "hardly any overshooting" in the turns of Fig 4.16 (under 3 cm up
+        to 150 degrees). The printed values make the robot loop (9.8 s); DETAILS 5.4's
+        ``lambda = 0.0075``, ``rho = 0.02`` gives 7.58 s and 9.21 s but an underdamped heading
+        (10 cm overshoot at 150 degrees).
     heading_weight : float
-        ``rho``, the heading entry of ``Q`` (0.02).
+        ``rho``, the heading entry of ``Q`` (0.08, see ``input_weight``).
     scheduling : bool
         Schedule the distance feedback by ``sin(theta_e)/theta_e``.
+    corner_timing : {"arc_length", "time"}
+        How the corner estimate ``n_hat`` (4.68)-(4.69) counts samples. The predictor (4.54) is
+        built with ``v = v_des``, so its sample ``n`` lies ``n T v_des`` ahead along the plan.
+        "arc_length" (default) predicts the plan ``Phi`` the same way, at ``v_des``, so ``n_hat``
+        indexes the predictor's own samples and the reference (4.66) turns where the predicted
+        path crosses the bisector. "time" predicts with the scaled velocities
+        ``v(i) = gamma(i) v_des`` of the previous plan (4.63), so ``n_hat`` is the sample *in
+        time* of the arrival; when the robot slows down in a turn that is later than the
+        predictor's sample, the reference turns too late and the robot overshoots (10.5 cm at
+        150 degrees against 7.7 cm with "arc_length", DETAILS' weights).
 
     Examples
     --------
@@ -302,13 +337,17 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         polytope: Polytope | None = None,
         sample_time: float = 0.04,
         horizon: int = 100,
-        input_weight: float = 0.0075,
-        heading_weight: float = 0.02,
+        input_weight: float = 0.003,
+        heading_weight: float = 0.08,
         scheduling: bool = True,
+        corner_timing: str = "arc_length",
     ) -> None:
         self._set_common(path, desired_velocity, polytope, sample_time, horizon, input_weight,
                          heading_weight)
         self.scheduling = bool(scheduling)
+        if corner_timing not in ("arc_length", "time"):
+            raise InvalidArgumentError("corner_timing", '"arc_length" or "time"', corner_timing)
+        self.corner_timing = corner_timing
         self._build()
 
     def _build(self) -> None:
@@ -354,19 +393,20 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
     # -- one sample of Algorithm 4.3.1 ------------------------------------------------------
 
     def predict_corner(self, posture: Any, section: int, phi: Any, gamma: Any) -> int:
-        """``n_hat``: first predicted sample past the bisector (4.68)-(4.69); N if none."""
+        """``n_hat``: first predicted sample past the bisector (4.68)-(4.69); N if none.
+
+        ``gamma`` (the scaling plan (4.63)) enters the prediction only with
+        ``corner_timing="time"``; with "arc_length" the plan is predicted at ``v_des``, as the
+        predictor (4.54) of the gain does.
+        """
         if section != 0 or self.path.sections == 1:
             return self.horizon
         s, d, theta_e = self.path.frame_errors(posture, 0)
-        T = self.sample_time
-        v = np.asarray(gamma) * self.desired_velocity  # (4.63) scaled velocities
-        omega = v * np.asarray(phi)
-        heading = theta_e + T * np.concatenate([[0.0], np.cumsum(omega)[:-1]])  # (4.68)
-        chord = heading + 0.5 * T * omega
-        s_hat = s + T * np.cumsum(v * np.cos(chord))  # (4.68) s(k+n), n = 1..N
-        d_hat = d + T * np.cumsum(v * np.sin(chord))  # (4.68) d(k+n)
-        past = self.path.past_bisector(s_hat, d_hat)  # (4.69)
-        return int(np.argmax(past)) + 1 if np.any(past) else self.horizon
+        if self.corner_timing == "time":
+            v: Any = np.asarray(gamma) * self.desired_velocity  # (4.63) scaled velocities
+        else:
+            v = self.desired_velocity  # the predictor's v = v_des
+        return _corner_index(self.path, (s, d, theta_e), phi, v, self.sample_time)
 
     def _plan(self, state: FollowerState, posture: FloatArray) -> dict[str, Any]:
         # memoized on (state, posture): output and then update on one sample plan once
@@ -401,19 +441,51 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
                 "omega": v * float(phi[0]), "n_hat": n_hat}
 
 
+@dataclass(frozen=True)
+class NonlinearFollowerState(FollowerState):
+    """State of :class:`NonlinearRecedingHorizonPathFollower`: a :class:`FollowerState` plus
+    the solver's report of the sample that produced the plans.
+
+    Attributes
+    ----------
+    status : str
+        "initial", the solver's return status (e.g. "Solve_Succeeded"), or "fallback: ..." when
+        the shifted previous plan was used instead of a solution.
+    iterations : int
+        Solver iterations of that sample.
+    """
+
+    status: str = "initial"
+    iterations: int = 0
+
+
 class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
     """The nonlinear receding-horizon path follower (4.46)-(4.51), solved on line with CasADi.
 
     The predictions iterate the local-corner model (4.46) (the sampled model (4.2) without the
-    sinc factor) with ``v = v_des`` and ``omega = v phi``; the errors switch from the incoming
-    to the outgoing section where the predicted position crosses the interior bisector (4.48).
-    The criterion (lost; reconstruction DETAILS 5.4) is the linear controller's::
+    sinc factor) with ``v = v_des`` and ``omega = v phi``, like the linear follower's predictor;
+    the errors switch from the incoming to the outgoing section where the predicted position
+    crosses the interior bisector (4.48). The criterion (lost; reconstruction DETAILS 5.4) is
+    the linear controller's::
 
         J = sum_{n=1}^{N} [ d(k+n)^2 + rho theta_e(k+n)^2 ] + lambda sum_{n=0}^{N-1} phi(k+n)^2
 
-    IPOPT solves it each sample, warm started with the previous plan shifted by one sample.
-    The applied command is velocity scaled like the linear follower's (4.45):
-    ``v = gamma(0) v_des``, ``omega = v phi(0)``.
+    The switch (4.48) as a function of the decision variables makes ``J`` discontinuous at
+    the bisector (in the heading term; the distances to both sections are equal there): IPOPT
+    stalls on that step in sharp turns, and a smoothed step has a local minimum that keeps the
+    predictions short of the bisector. The switch is therefore a parameter of the NLP, the
+    first predicted sample ``n_hat`` past the bisector, found like the linear follower's corner
+    estimate (4.68)-(4.69) from the warm start; after a solve, ``n_hat`` is recomputed from the
+    new plan and the NLP solved again (at most ``switch_iterations`` solves) until the plan
+    crosses the bisector where the errors switch, which is (4.48).
+
+    The NLP (``N`` curvatures; the posture and the switch as parameters) is built once, as a
+    CasADi ``SX`` graph with exact derivatives, and IPOPT solves it each sample warm started
+    with the previous plan shifted by one sample. The solver never raises into the loop: a
+    failed or non-finite solve falls back to the shifted previous plan (``status`` in
+    :meth:`info`). The applied command is velocity scaled like the linear follower's (4.45),
+    ``v = gamma(0) v_des``, ``omega = v phi(0)``, so it is inside the polytope whatever the
+    solver returns.
 
     Parameters
     ----------
@@ -426,7 +498,11 @@ class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
     sample_time, horizon, input_weight, heading_weight
         As for :class:`RecedingHorizonPathFollower`.
     max_iterations : int
-        IPOPT iteration limit per sample.
+        IPOPT iteration limit per sample; the iterate reached is used when it is finite.
+    switch_iterations : int
+        Most solves per sample to make the error switch consistent with the plan (see above).
+    tolerance : float
+        IPOPT's convergence tolerance.
 
     Examples
     --------
@@ -448,23 +524,31 @@ class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
         polytope: Polytope | None = None,
         sample_time: float = 0.04,
         horizon: int = 100,
-        input_weight: float = 0.0075,
-        heading_weight: float = 0.02,
+        input_weight: float = 0.003,
+        heading_weight: float = 0.08,
         max_iterations: int = 50,
+        switch_iterations: int = 3,
+        tolerance: float = 1e-8,
     ) -> None:
         self._set_common(path, desired_velocity, polytope, sample_time, horizon, input_weight,
                          heading_weight)
+        if int(max_iterations) < 1:
+            raise InvalidArgumentError("max_iterations", "an integer >= 1", max_iterations)
         self.max_iterations = int(max_iterations)
+        if int(switch_iterations) < 1:
+            raise InvalidArgumentError("switch_iterations", "an integer >= 1", switch_iterations)
+        self.switch_iterations = int(switch_iterations)
+        self.tolerance = as_positive(tolerance, "tolerance")
         self._build()
 
     def _build(self) -> None:
         import casadi as ca
 
         N, T, v = self.horizon, self.sample_time, self.desired_velocity
-        phi = ca.MX.sym("phi", N)
-        start = ca.MX.sym("start", 3)  # posture in the frame of section 0: (s, d, theta_e)
+        phi = ca.SX.sym("phi", N)
+        start = ca.SX.sym("start", 3)  # posture in the frame of section 0: (s, d, theta_e)
+        outgoing = ca.SX.sym("outgoing", N)  # 1 from the predicted switch (4.48) on, else 0
         turn = self.path.turn
-        beta = 0.5 * turn
         s, d, th = start[0], start[1], start[2]
         cost = self.input_weight * ca.sumsqr(phi)
         for n in range(N):
@@ -472,41 +556,71 @@ class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
             s = s + T * v * ca.cos(th + T * omega / 2)  # (4.46) without the sinc factor
             d = d + T * v * ca.sin(th + T * omega / 2)
             th = th + T * omega
+            inner = d**2 + self.heading_weight * th**2  # errors of the incoming section
             if self.path.sections == 2:
-                # (4.48): errors of the outgoing section past the interior bisector
-                past = s * math.cos(beta) + d * math.sin(beta) >= 0
-                d_out = -math.sin(turn) * s + math.cos(turn) * d
-                err_d = ca.if_else(past, d_out, d)
-                err_th = ca.if_else(past, th - turn, th)
+                d_out = -math.sin(turn) * s + math.cos(turn) * d  # (4.48) outgoing section
+                outer = d_out**2 + self.heading_weight * (th - turn) ** 2
+                cost = cost + (1.0 - outgoing[n]) * inner + outgoing[n] * outer
             else:
-                err_d, err_th = d, th
-            cost = cost + err_d**2 + self.heading_weight * err_th**2
-        problem: dict[str, Any] = {"x": phi, "p": start, "f": cost}
-        options: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                                   "ipopt.max_iter": self.max_iterations, "ipopt.tol": 1e-8}
+                cost = cost + inner
+        problem: dict[str, Any] = {"x": phi, "p": ca.vertcat(start, outgoing), "f": cost}
+        options: dict[str, Any] = {
+            "print_time": False, "error_on_fail": False,
+            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": self.max_iterations,
+                      "tol": self.tolerance, "warm_start_init_point": "yes"},
+        }
         self._solver = ca.nlpsol("nonlinear_rh", "ipopt", problem, options)
 
-    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> FollowerState:
-        return FollowerState(0, np.zeros(self.horizon), np.ones(self.horizon))
+    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> NonlinearFollowerState:
+        return NonlinearFollowerState(0, np.zeros(self.horizon), np.ones(self.horizon))
+
+    def _solve(self, state: FollowerState, posture: Any) -> tuple[FloatArray, str, int]:
+        p = self._measurement(posture)
+        key = (tuple(p), id(state))
+        cached = getattr(self, "_last", None)
+        if cached is not None and cached[0] == key and cached[1] is state:
+            return cached[2]
+        previous = np.asarray(state.curvature_plan, dtype=float)
+        guess = np.concatenate([previous[1:], previous[-1:]])  # shifted previous plan
+        if not np.all(np.isfinite(guess)):
+            guess = np.zeros(self.horizon)
+        phi, status, iterations = guess, "", 0
+        try:
+            s, d, theta_e = self.path.frame_errors(p, 0)
+            n_hat = _corner_index(self.path, (s, d, theta_e), guess, self.desired_velocity,
+                                  self.sample_time)
+            for _ in range(self.switch_iterations):
+                outgoing = (np.arange(1, self.horizon + 1) >= n_hat).astype(float)
+                solution = self._solver(x0=phi, p=np.concatenate([[s, d, theta_e], outgoing]))
+                candidate = np.asarray(solution["x"], dtype=float).ravel()
+                stats = self._solver.stats()
+                status = str(stats.get("return_status", ""))
+                iterations += int(stats.get("iter_count", 0))
+                if not np.all(np.isfinite(candidate)):
+                    status = f"fallback: {status} (non-finite)"
+                    phi = guess
+                    break
+                phi = candidate
+                # (4.48) where the new plan crosses the bisector; solve again if it moved
+                n_new = _corner_index(self.path, (s, d, theta_e), phi, self.desired_velocity,
+                                      self.sample_time)
+                if n_new == n_hat:
+                    break
+                n_hat = n_new
+        except Exception as exc:  # never raise into a running loop
+            phi, status = guess, f"fallback: {type(exc).__name__}"
+        result = (phi, status, iterations)
+        self._last = (key, state, result)
+        return result
 
     def solve(self, state: FollowerState, posture: Any) -> FloatArray:
         """The optimal plan ``Phi`` for a posture, warm started from ``state``.
 
         The last solution is memoized on ``(posture, state)``, so ``output`` followed by
-        ``update`` on the same sample solves once.
+        ``update`` on the same sample solves once. A failed solve returns the shifted previous
+        plan.
         """
-        p = self._measurement(posture)
-        key = (tuple(p), id(state))
-        cached = getattr(self, "_last", None)
-        if cached is not None and cached[0] == key and cached[1] is state:
-            return np.asarray(cached[2])
-        s, d, theta_e = self.path.frame_errors(p, 0)
-        guess = np.concatenate([np.asarray(state.curvature_plan)[1:],
-                                np.asarray(state.curvature_plan)[-1:]])
-        solution = self._solver(x0=guess, p=[s, d, theta_e])
-        phi = np.asarray(solution["x"]).ravel()
-        self._last = (key, state, phi)
-        return phi
+        return np.array(self._solve(state, posture)[0])
 
     def _command(self, phi: FloatArray) -> tuple[float, float, FloatArray]:
         if self.polytope is None:
@@ -520,15 +634,18 @@ class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
         v, omega, _ = self._command(self.solve(state, y))
         return np.array([v, omega])
 
-    def update(self, state: FollowerState, r: Any, y: Any, u_applied: Any) -> FollowerState:
-        phi = self.solve(state, y)
+    def update(self, state: FollowerState, r: Any, y: Any,
+               u_applied: Any) -> NonlinearFollowerState:
+        phi, status, iterations = self._solve(state, y)
         _, _, gamma = self._command(phi)
         section = state.section
         if section == 0 and self.path.sections == 2:
             s0, d0, _ = self.path.frame_errors(self._measurement(y), 0)
             section = 1 if bool(self.path.past_bisector(s0, d0)) else 0
-        return FollowerState(section, phi, gamma)
+        return NonlinearFollowerState(section, phi, gamma, status, iterations)
 
     def info(self, state: FollowerState) -> dict[str, Any]:
         return {"section": state.section, "gamma": float(state.scaling_plan[0]),
-                "phi": float(state.curvature_plan[0])}
+                "phi": float(state.curvature_plan[0]),
+                "status": getattr(state, "status", ""),
+                "iterations": getattr(state, "iterations", 0)}

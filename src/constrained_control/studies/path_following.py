@@ -3,25 +3,33 @@
 The linear receding-horizon follower
 (:class:`~constrained_control.robot.path_following.RecedingHorizonPathFollower`) with velocity
 scaling drives the kinematic unicycle (exact discretization (4.2)) through the library
-simulator. Thesis settings: ``T = 0.04 s``, ``N = 100``, ``rho = 0.02``, ``v_des = 0.2 m/s``.
+simulator. Thesis settings: ``T = 0.04 s``, ``N = 100``, ``v_des = 0.2 m/s`` (the printed weights
+``lambda = 0.0001``, ``rho = 0.02`` are replaced by calibrated effective ones, below).
 
 Reconstructions (DETAILS 5.4; the thesis lost them):
 
 * velocity limits ``|v_r|, |v_l| <= 0.25 m/s``, ``0 <= v <= 0.2 m/s``, ``|omega| <= 0.5 rad/s``,
   ``b = 0.54 m`` (the figure axes of Figs 4.13 and 4.15);
-* the criterion ``sum (z - r)^T Q (z - r) + lambda sum phi^2`` with ``lambda = 0.0075`` (the
-  printed 0.0001 gives gains that make the robot spin, ``|omega|`` up to 18 rad/s, and 9.8 s
-  instead of 7.6 s), and the distance feedback scheduled by ``sin(theta_e)/theta_e``;
+* the criterion ``sum (z - r)^T Q (z - r) + lambda sum phi^2`` with effective weights
+  ``lambda = 0.003``, ``rho = 0.08`` (the thesis prints 0.0001 and 0.02 for a criterion that is
+  lost; the printed values make the robot loop, 9.8 s instead of 7.6 s). They are calibrated to
+  the thesis's three statements: 7.6 s and 9.56 s in Fig 4.13 and "hardly any overshooting" in
+  Fig 4.16. DETAILS 5.4's ``lambda = 0.0075``, ``rho = 0.02`` gives 7.58 s and 9.21 s but an
+  underdamped heading (10.5 cm overshoot at 150 degrees); it is kept in the Fig 4.16 table as
+  the sensitivity to the guess. The distance feedback is scheduled by ``sin(theta_e)/theta_e``;
 * the corner estimate (4.69) as the first predicted crossing of the interior bisector, with the
-  previous sample's plan and scaled velocities (no low-pass filter on ``n_hat``);
+  previous sample's plan predicted at ``v_des`` like the gain's predictor (4.54)
+  (``corner_timing="arc_length"``); predicting it with the scaled velocities
+  (``corner_timing="time"``) turns the reference too late when the robot slows down in the
+  turn, which is the other half of the 150 degree overshoot (table); no low-pass filter on
+  ``n_hat``;
 * "overshoot" of a turn: the largest excursion beyond the outgoing line after the switch.
 
 The nonlinear receding-horizon controller (4.46)-(4.51)
 (:class:`~constrained_control.robot.path_following.NonlinearRecedingHorizonPathFollower`,
-CasADi/IPOPT, same criterion and weights, warm started) runs on the same turns for comparison;
-the thesis gives no numbers for it, only that on-line minimization was too slow for real time.
-It is run on the 30 and 90 degree turns: at 150 degrees IPOPT stalls on the discontinuous error
-switch (4.48) (a trial took about 1 s per sample and did not converge within 15 s).
+CasADi/IPOPT, same criterion and weights, warm started, the error switch (4.48) as a parameter
+found from the plan) runs on the same turns for comparison; the thesis gives no numbers for
+it, only that on-line minimization was too slow for real time.
 
 Examples
 --------
@@ -132,25 +140,25 @@ def run(quick: bool = False) -> StudyResult:
     notes.append(f"Fig 4.13: largest xy deviation at equal arc length {1e3 * deviation:.2f} mm "
                  "(discrete steps of different length; the continuous paths coincide, see "
                  "tests/robot/test_velocity.py).")
-    # Fig 4.12: with the printed lambda and no scheduling the robot loops back (x < 0)
-    unscheduled = {lam: follow(straight, (0.0, 1.0, 0.0), 16.0, constrained=False,
-                               scheduling=False, input_weight=lam) for lam in (0.0075, 1e-4)}
-    literal = follow(straight, (0.0, 1.0, 0.0), 16.0, constrained=False, input_weight=1e-4)
+    # Fig 4.12: with the printed weights and no scheduling the robot loops back (x < 0)
+    printed: dict[str, Any] = {"input_weight": 1e-4, "heading_weight": 0.02}  # as printed
+    runs412 = {
+        "calibrated (lambda 0.003, rho 0.08), scheduled": free,
+        "calibrated, not scheduled": follow(straight, (0.0, 1.0, 0.0), 16.0, constrained=False,
+                                            scheduling=False),
+        "printed (lambda 1e-4, rho 0.02), not scheduled": follow(
+            straight, (0.0, 1.0, 0.0), 16.0, constrained=False, scheduling=False, **printed),
+        "printed, scheduled": follow(straight, (0.0, 1.0, 0.0), 16.0, constrained=False,
+                                     **printed),
+    }
     fig412 = pd.DataFrame([
-        {"run": "lambda 0.0075, scheduled", "time to x = 1 [s]": time_to_reach_x(free, 1.0),
-         "min x [m]": free.x[:, 0].min(),
-         "max |omega| [rad/s]": np.abs(free.u_applied[:, 1]).max()},
-        *[{"run": f"lambda {lam:g}, not scheduled", "time to x = 1 [s]": time_to_reach_x(t, 1.0),
-           "min x [m]": t.x[:, 0].min(), "max |omega| [rad/s]": np.abs(t.u_applied[:, 1]).max()}
-          for lam, t in unscheduled.items()],
-        {"run": "lambda 1e-4 (printed), scheduled", "time to x = 1 [s]":
-            time_to_reach_x(literal, 1.0), "min x [m]": literal.x[:, 0].min(),
-         "max |omega| [rad/s]": np.abs(literal.u_applied[:, 1]).max()},
-    ]).set_index("run")
-
+        {"run": name, "time to x = 1 [s]": time_to_reach_x(t, 1.0), "min x [m]": t.x[:, 0].min(),
+         "max |omega| [rad/s]": np.abs(t.u_applied[:, 1]).max()}
+        for name, t in runs412.items()]).set_index("run")
+    unscheduled = runs412["printed (lambda 1e-4, rho 0.02), not scheduled"]
     notes.append(
-        "Fig 4.12: with the printed lambda = 1e-4 and no scheduling the robot loops back to "
-        f"x = {unscheduled[1e-4].x[:, 0].min():.2f} m (the figure's x axis reaches -1); "
+        "Fig 4.12: with the printed weights and no scheduling the robot loops back to "
+        f"x = {unscheduled.x[:, 0].min():.2f} m (the figure's x axis reaches -1); "
         "with the scheduling it does not.")
 
     # -- Figs 4.14-4.15: 90 degree turn ---------------------------------------------------
@@ -176,18 +184,30 @@ def run(quick: bool = False) -> StudyResult:
         runs_turn[degrees] = (path, follow(path, (-1.0, 0.0, 0.0), 18.0))
         rows_turn.append({"turn [deg]": degrees, **turn_metrics(path, runs_turn[degrees][1])})
     table_turn = pd.DataFrame(rows_turn).set_index("turn [deg]")
+    # sensitivity: DETAILS 5.4's weights, and the corner timed with the scaled velocities
+    for label, settings in (("overshoot, DETAILS weights [m]",
+                             {"input_weight": 0.0075, "heading_weight": 0.02}),
+                            ("overshoot, DETAILS weights, time-indexed corner [m]",
+                             {"input_weight": 0.0075, "heading_weight": 0.02,
+                              "corner_timing": "time"})):
+        table_turn[label] = [
+            turn_metrics(runs_turn[deg][0],
+                         follow(runs_turn[deg][0], (-1.0, 0.0, 0.0), 18.0, **settings))[
+                "overshoot [m]"]
+            for deg in turns]
     ours["Fig 4.16 largest overshoot over the turns [m]"] = float(table_turn["overshoot [m]"].max())
 
     # -- Fig 4.17: parameter variation ----------------------------------------------------
     rows17 = []
     runs17 = {}
-    variations: dict[str, dict[str, Any]] = {"lambda 0.001": {"input_weight": 0.001},
-                                             "lambda 0.0075": {"input_weight": 0.0075},
-                                             "lambda 0.05": {"input_weight": 0.05},
-                                             "rho 0.002": {"heading_weight": 0.002},
-                                             "rho 0.2": {"heading_weight": 0.2}}
+    # small, medium (the calibrated value) and large values of each weight, a decade apart
+    variations: dict[str, dict[str, Any]] = {"lambda 0.0003": {"input_weight": 0.0003},
+                                             "lambda 0.003": {"input_weight": 0.003},
+                                             "lambda 0.03": {"input_weight": 0.03},
+                                             "rho 0.008": {"heading_weight": 0.008},
+                                             "rho 0.8": {"heading_weight": 0.8}}
     for name, settings in variations.items():
-        if quick and name in ("lambda 0.001", "rho 0.002"):
+        if quick and name in ("lambda 0.0003", "rho 0.008"):
             continue
         traj = follow(p90, (-1.0, 0.0, 0.0), 15.0, **settings)
         runs17[name] = traj
@@ -198,23 +218,26 @@ def run(quick: bool = False) -> StudyResult:
     # -- the nonlinear receding-horizon controller on the same turns ------------------------
     rows_nl = []
     runs_nl = {}
-    # 30 and 90 degrees only: at 150 degrees IPOPT stalls on the step of the error switch
-    # (4.48) (about 1 s per sample and no convergence within 15 s in a trial run)
-    for degrees in ((90,) if quick else (30, 90)):
+    for degrees in ((90, 150) if quick else TURNS):
         path = CornerPath([0.0, 0.0], 0.0, math.radians(degrees))
         started = time.perf_counter()
         traj = follow(path, (-1.0, 0.0, 0.0), 15.0, nonlinear=True)
         per_step = (time.perf_counter() - started) / len(traj.t)
         runs_nl[degrees] = (path, traj)
         linear = turn_metrics(path, runs_turn[degrees][1])
+        statuses = pd.Series(traj.info["status"])
         rows_nl.append({"turn [deg]": degrees, **turn_metrics(path, traj),
                         "linear RH overshoot [m]": linear["overshoot [m]"],
-                        "mean time per sample [ms]": 1e3 * per_step})
+                        "mean time per sample [ms]": 1e3 * per_step,
+                        "solves not converged": int((statuses != "Solve_Succeeded").sum()),
+                        "inside the constraints": all(LIMITS.contains(u, tol=1e-9)
+                                                      for u in traj.u_applied)})
     table_nl = pd.DataFrame(rows_nl).set_index("turn [deg]")
     notes.append(
-        "Nonlinear RH (CasADi/IPOPT, N = 100, warm start): mean time per sample "
-        f"{table_nl['mean time per sample [ms]'].mean():.0f} ms on this machine against the "
-        "40 ms sample time (the linear law takes well under 1 ms).")
+        "Nonlinear RH (CasADi/IPOPT, N = 100, warm start, built once): mean time per sample, "
+        f"simulation included, {table_nl['mean time per sample [ms]'].mean():.1f} ms on this "
+        "machine against the 40 ms sample time; per-solve times against peers are in "
+        "benchmarks/README.md.")
 
     result = StudyResult.from_reference(
         "path_following", ours,
@@ -224,7 +247,7 @@ def run(quick: bool = False) -> StudyResult:
                 Table("Fig 4.17: parameter variation on the 90 degree turn", table17.round(4)),
                 Table("Nonlinear receding horizon (4.46)-(4.51) on the turns from (-1, 0, 0)",
                       table_nl.round(4))],
-        figures=_figures(free, limited, unscheduled[1e-4], runs90, fig415, runs_turn, runs17,
+        figures=_figures(free, limited, unscheduled, runs90, fig415, runs_turn, runs17,
                          runs_nl),
         notes=notes,
     )
@@ -243,7 +266,7 @@ def _figures(free: Trajectory, limited: Trajectory, unscheduled: Trajectory,
     axes = fig.subplots(1, 2)
     axes[0].plot(free.x[:, 0], free.x[:, 1], label="scheduled")
     axes[0].plot(unscheduled.x[:, 0], unscheduled.x[:, 1], "--",
-                 label="not scheduled (lambda 1e-4)")
+                 label="not scheduled (printed weights)")
     axes[0].set(xlabel="x [m]", ylabel="y [m]", title="Fig 4.12")
     axes[0].legend()
     axes[1].plot(free.t, free.x[:, 0], label="unconstrained")
