@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.core.errors import DimensionError, InvalidArgumentError
 from constrained_control.robot.odometry import OdometryParameters, integrate_odometry
 from constrained_control.robot.realistic import RealisticRobot, RobotParameters, RobotState
 
@@ -97,3 +97,13 @@ def test_validation():
         RealisticRobot(sample_time=0.041)
     with pytest.raises(InvalidArgumentError, match="stiction"):
         RobotParameters(coulomb_friction=0.3, stiction=0.2)
+
+
+def test_pulse_rates_of_many_commands_equal_one_at_a_time():
+    nominal = OdometryParameters(21.3e-6, 21.7e-6, 0.535)
+    commands = np.array([[0.2, 0.0], [0.0, 1.0], [0.15, -0.4]])
+    rates = RealisticRobot.pulse_rates(commands, nominal)
+    for k in range(3):  # (4.28) then division by the gains, row by row
+        np.testing.assert_array_equal(rates[k], RealisticRobot.pulse_rates(commands[k], nominal))
+    with pytest.raises(DimensionError):
+        RealisticRobot.pulse_rates(np.zeros((3, 3)), nominal)

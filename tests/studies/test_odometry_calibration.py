@@ -40,8 +40,40 @@ def test_reference_file_is_consistent():
     quantities = {c["quantity"] for c in ref["checks"]}
     assert "Fig 4.3 improvement of gamma_a, S(0)/S(M)" in quantities
     thesis = {c["quantity"]: c["thesis"] for c in ref["checks"]}
-    assert thesis["Fig 4.6 improvement of gamma_r, S(0)/S(M)"] == 75.0
-    assert thesis["Fig 4.6 improvement of gamma_b, S(0)/S(M)"] == 81.0
+    assert thesis["Fig 4.6 improvement of gamma_r, S(uncalibrated)/S(M)"] == 75.0
+    assert thesis["Fig 4.6 improvement of gamma_b, S(uncalibrated)/S(M)"] == 81.0
+
+
+def test_monte_carlo_does_not_depend_on_the_number_of_processes():
+    quick = study.replace(study.SETUP, straight_duration=2.0, side=0.2)
+    one = study.monte_carlo(3, seed=5, setup=quick)
+    two = study.monte_carlo(3, seed=5, setup=quick, processes=2)
+    assert set(one) == set(two)
+    for key in one:
+        np.testing.assert_array_equal(one[key], two[key], err_msg=key)
+    # realization i is the i-th row whatever the batch
+    np.testing.assert_array_equal(study.realization(2, 5, quick)["two_r"], one["two_r"][2])
+
+
+def test_step2_inherits_the_step1_residual():
+    """The cause of the Fig 4.6 factors: step 2 keeps the step-1 average gain, so its final
+    k_r and b errors equal the step-1 residual (straights fit k_r - k_l, spot turns k_a / b)."""
+    mc = study.monte_carlo(8, seed=21)
+    residual = mc["epsilon_a"][:, -1]
+    assert np.corrcoef(mc["two_r"][:, -1], residual)[0, 1] > 0.95  # 100 runs: 0.99
+    assert np.corrcoef(mc["two_b"][:, -1], residual)[0, 1] > 0.8  # 100 runs: 0.93
+    # k_r inherits it one to one: S_r(M) ~ S_a(M)
+    ratio = np.mean(np.abs(mc["two_r"][:, -1])) / np.mean(np.abs(residual))
+    assert 0.8 < ratio < 1.25
+    # the uncalibrated errors are those of the nominal parameters, and step 1 leaves b alone
+    np.testing.assert_allclose(mc["uncalibrated"][:, 0], mc["epsilon_a"][:, 0], atol=1e-15)
+    np.testing.assert_allclose(mc["uncalibrated"][:, 2], mc["two_b"][:, 0], atol=1e-15)
+
+
+def test_improvement_counts_from_the_given_initial_errors():
+    errors = np.array([[0.01, 0.001], [-0.01, -0.001]])
+    assert study.improvement(errors) == pytest.approx(10.0)
+    assert study.improvement(errors, np.array([0.03, -0.01])) == pytest.approx(20.0)
 
 
 @pytest.mark.slow

@@ -226,6 +226,22 @@ class RealisticRobot:
             )
         self.substeps = round(ratio)
 
+    def _motor_constants(self) -> tuple[float, float, float, float, float]:
+        """``(pulses per wheel rad, torque per volt, c, lambda, exp(-lambda h))`` of the motor
+        equation, computed once per parameter set (they do not change between steps)."""
+        p = self.parameters
+        cached = self.__dict__.get("_constants")
+        if cached is not None and cached[0] is p:
+            return cached[1]
+        h = p.control_period
+        pulses_per_rad = p.pulses_per_turn * p.gear_ratio / (2.0 * math.pi)  # wheel rad -> pulses
+        a = p.gear_ratio * p.torque_constant / p.resistance  # torque per volt [N m/V]
+        c = p.gear_ratio**2 * p.torque_constant**2 / p.resistance + p.viscous_friction  # [N m s]
+        lam = c / p.inertia  # [1/s]
+        constants = (pulses_per_rad, a, c, lam, math.exp(-lam * h))
+        self.__dict__["_constants"] = (p, constants)
+        return constants
+
     @property
     def true_odometry(self) -> OdometryParameters:
         """The odometry parameters of the true robot (4.5)."""
@@ -243,12 +259,22 @@ class RealisticRobot:
         """Motor-loop references [pulses/s] for ``(v, omega)``, as a robot with the odometry
         parameters ``nominal`` computes them: (4.28) then division by the encoder gains.
 
+        ``velocity`` is one ``(v, omega)`` pair, shape (2,), or one per sample, shape (N, 2).
+
         Examples
         --------
         >>> RealisticRobot.pulse_rates([0.2, 0.0], OdometryParameters(2e-5, 2e-5, 0.5))
         array([10000., 10000.])
         """
-        wheels = wheels_from_body(as_vector(velocity, "velocity", 2), nominal.wheel_base)
+        u = np.asarray(velocity, dtype=float)
+        if u.ndim == 2:
+            if u.shape[1] != 2:
+                raise DimensionError("velocity", "(2,) or (N, 2)", u.shape)
+            if not np.all(np.isfinite(u)):
+                raise InvalidArgumentError("velocity", "finite values", velocity)
+        else:
+            u = as_vector(velocity, "velocity", 2)
+        wheels = wheels_from_body(u, nominal.wheel_base)
         return np.asarray(wheels / np.array([nominal.right_gain, nominal.left_gain]))
 
     def step(
@@ -273,14 +299,19 @@ class RealisticRobot:
             Encoder increments over the sample [pulses] (integers as floats).
         """
         p = self.parameters
-        ref = as_vector(pulse_rate_reference, "pulse_rate_reference", 2)
+        if (isinstance(pulse_rate_reference, np.ndarray) and pulse_rate_reference.shape == (2,)
+                and pulse_rate_reference.dtype == float
+                and math.isfinite(pulse_rate_reference[0] + pulse_rate_reference[1])):
+            ref = pulse_rate_reference  # fast path of the inner loops (drive, the studies)
+        else:
+            ref = as_vector(pulse_rate_reference, "pulse_rate_reference", 2)
         h = p.control_period
-        pulses_per_rad = p.pulses_per_turn * p.gear_ratio / (2.0 * math.pi)  # wheel rad -> pulses
-        a = p.gear_ratio * p.torque_constant / p.resistance  # torque per volt [N m/V]
-        c = p.gear_ratio**2 * p.torque_constant**2 / p.resistance + p.viscous_friction  # [N m s]
-        lam = c / p.inertia  # [1/s]
-        decay = math.exp(-lam * h)
+        pulses_per_rad, a, c, lam, decay = self._motor_constants()
         radii = (p.right_radius, p.left_radius)
+        # plain-float locals for the inner loop (attribute look-ups and numpy scalars are slow)
+        reference = ref.tolist()
+        kp, ki_h, limit = p.proportional_gain, p.integral_gain * h, p.voltage_limit
+        breakaway, coulomb, base_h = p.stiction, p.coulomb_friction, p.wheel_base * h
         angle = [float(v) for v in state.wheel_angle]
         speed = [float(v) for v in state.wheel_speed]
         integ = [float(v) for v in state.integrator]
@@ -293,18 +324,19 @@ class RealisticRobot:
             for w in range(2):
                 # motor loop: PI on the speed measured from the encoder over the last period
                 measured = (counts[w] - previous[w]) / h  # [pulses/s], quantized
-                error = (ref[w] - measured) / pulses_per_rad  # [rad/s] at the wheel
-                voltage = p.proportional_gain * error + integ[w]
-                if abs(voltage) < p.voltage_limit:
-                    integ[w] += p.integral_gain * h * error  # conditional integration
-                voltage = min(max(voltage, -p.voltage_limit), p.voltage_limit)
+                error = (reference[w] - measured) / pulses_per_rad  # [rad/s] at the wheel
+                voltage = kp * error + integ[w]
+                if abs(voltage) < limit:
+                    integ[w] += ki_h * error  # conditional integration
+                else:
+                    voltage = limit if voltage > 0.0 else -limit  # amplifier saturation
                 drive = a * voltage  # [N m]
                 previous[w] = counts[w]
                 w0 = speed[w]
-                if w0 == 0.0 and abs(drive) <= p.stiction:
+                if w0 == 0.0 and abs(drive) <= breakaway:
                     continue  # Karnopp: at rest, static friction balances the drive torque
                 direction = math.copysign(1.0, w0 if w0 != 0.0 else drive)
-                steady = (drive - p.coulomb_friction * direction) / c  # speed the period aims at
+                steady = (drive - coulomb * direction) / c  # speed the period aims at
                 w1 = steady + (w0 - steady) * decay  # exact linear part, Coulomb term held
                 dphi = steady * h + (w0 - steady) * (1.0 - decay) / lam
                 if w1 * direction < 0.0:
@@ -319,7 +351,7 @@ class RealisticRobot:
                 counts[w] = float(math.floor(angle[w] * pulses_per_rad))
             # posture: the exact arc (4.2) of the two wheel displacements over the period
             v = 0.5 * (moved[0] + moved[1]) / h
-            omega = (moved[0] - moved[1]) / (p.wheel_base * h)
+            omega = (moved[0] - moved[1]) / base_h
             dx, dy, dtheta = arc_increment(theta, v, omega, h)
             x, y, theta = x + dx, y + dy, theta + dtheta
         new_state = RobotState(
@@ -404,7 +436,8 @@ class RealisticRobot:
         postures = np.empty((u.shape[0] + 1, 3))
         increments = np.empty((u.shape[0], 2))
         postures[0] = state.posture
+        rates = self.pulse_rates(u, nominal) if u.shape[0] else np.empty((0, 2))  # all at once
         for k in range(u.shape[0]):
-            state, increments[k] = self.step(state, self.pulse_rates(u[k], nominal))
+            state, increments[k] = self.step(state, rates[k])
             postures[k + 1] = state.posture
         return RobotRun(self.sample_time * np.arange(u.shape[0] + 1), postures, increments)
