@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.robot.calibration import (
     AugmentedCalibrationFilter,
     GaussianEstimate,
@@ -273,44 +274,121 @@ def square_run(
     return out
 
 
-def monte_carlo(runs: int, seed: int = 2000, setup: CalibrationSetup = SETUP) -> dict[str, Any]:
-    """``runs`` seeded realizations of step 1, step 2 (pipeline) and the one-step filter.
+def realization(index: int, seed: int = 2000, setup: CalibrationSetup = SETUP) -> dict[str, Any]:
+    """One seeded Monte Carlo realization: step 1, step 2 (pipeline) and the one-step filter.
 
-    Realization ``i`` uses ``numpy.random.default_rng([seed, i])`` for its parameters and
-    camera noise.
+    Realization ``index`` uses ``numpy.random.default_rng([seed, index])`` for its parameters and
+    camera noise, so a realization does not depend on how many others run or where.
+
+    Returns
+    -------
+    dict
+        ``epsilon_a`` and ``distance_error`` of step 1 (N1 + 1,); ``two_r``, ``two_b`` (two-step)
+        and ``one_r``, ``one_b`` (one-step) of the square run (N2 + 1,); ``uncalibrated`` the
+        relative errors (4.22) of the nominal parameters, ``(epsilon_a, epsilon_r, epsilon_b)``
+        before any calibration.
+
+    Examples
+    --------
+    >>> out = realization(0, setup=replace(SETUP, straight_duration=2.0, side=0.2))
+    >>> bool(abs(out["uncalibrated"][2] - out["two_b"][0]) < 1e-12)  # step 1 leaves b alone
+    True
     """
-    eps_a, dist = [], []
-    two_r, two_b, one_r, one_b = [], [], [], []
-    for i in range(runs):
-        rng = np.random.default_rng([seed, i])
-        nominal, true = draw_parameters(rng, setup)
-        step1 = straight_run(nominal, true, rng, setup)
-        eps_a.append(step1["epsilon_a"])
-        dist.append(step1["distance_error"])
-        corrected = step1["corrected"]
-        square = square_run(
-            corrected, true, rng,
-            {"two-step": (AugmentedCalibrationFilter, corrected),
-             "one-step": (OneStepCalibrationFilter, nominal)},
-            setup,
-        )
-        two_r.append(square["two-step"]["epsilon_r"])
-        two_b.append(square["two-step"]["epsilon_b"])
-        one_r.append(square["one-step"]["epsilon_r"])
-        one_b.append(square["one-step"]["epsilon_b"])
+    rng = np.random.default_rng([seed, index])
+    nominal, true = draw_parameters(rng, setup)
+    step1 = straight_run(nominal, true, rng, setup)
+    corrected = step1["corrected"]
+    square = square_run(
+        corrected, true, rng,
+        {"two-step": (AugmentedCalibrationFilter, corrected),
+         "one-step": (OneStepCalibrationFilter, nominal)},
+        setup,
+    )
+    before = relative_errors(nominal, true)  # (4.22) of the uncalibrated robot
     return {
-        "epsilon_a": np.array(eps_a), "distance_error": np.array(dist),
-        "two_r": np.array(two_r), "two_b": np.array(two_b),
-        "one_r": np.array(one_r), "one_b": np.array(one_b),
-        "step1_time": setup.sample_time * np.arange(len(eps_a[0])),
-        "step2_time": setup.sample_time * np.arange(len(two_r[0])),
+        "epsilon_a": step1["epsilon_a"], "distance_error": step1["distance_error"],
+        "two_r": square["two-step"]["epsilon_r"], "two_b": square["two-step"]["epsilon_b"],
+        "one_r": square["one-step"]["epsilon_r"], "one_b": square["one-step"]["epsilon_b"],
+        "uncalibrated": np.array([before["scaling"], before["right"], before["wheel_base"]]),
     }
 
 
-def improvement(errors: np.ndarray) -> float:
-    """``S(0) / S(M)``: mean initial over mean final absolute relative error (4.23)."""
+def _realization_task(task: tuple[int, int, CalibrationSetup]) -> dict[str, Any]:
+    return realization(*task)
+
+
+def monte_carlo(
+    runs: int, seed: int = 2000, setup: CalibrationSetup = SETUP, processes: int = 1
+) -> dict[str, Any]:
+    """The calibration Monte Carlo: ``runs`` seeded realizations (:func:`realization`).
+
+    Parameters
+    ----------
+    runs : int
+        Number of realizations (the thesis: 100).
+    seed : int
+        Realization ``i`` draws from ``numpy.random.default_rng([seed, i])``.
+    setup : CalibrationSetup
+        Experiment settings.
+    processes : int
+        Worker processes (1: in this process). The result does not depend on it.
+
+    Returns
+    -------
+    dict
+        Arrays with one row per realization: ``epsilon_a``, ``distance_error`` (step 1),
+        ``two_r``, ``two_b``, ``one_r``, ``one_b`` (square run), ``uncalibrated`` (runs, 3) with
+        the errors ``(epsilon_a, epsilon_r, epsilon_b)`` of the nominal parameters; and the time
+        axes ``step1_time``, ``step2_time``.
+
+    Examples
+    --------
+    >>> quick = replace(SETUP, straight_duration=2.0, side=0.2)
+    >>> monte_carlo(2, setup=quick)["two_r"].shape
+    (2, 513)
+    """
+    count = int(runs)
+    if count < 1 or count != runs:
+        raise InvalidArgumentError("runs", "a positive integer", runs)
+    workers = int(processes)
+    if workers < 1 or workers != processes:
+        raise InvalidArgumentError("processes", "a positive integer", processes)
+    tasks = [(i, int(seed), setup) for i in range(count)]
+    if workers == 1 or count == 1:
+        rows = [_realization_task(task) for task in tasks]
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, count)) as pool:
+            chunk = max(1, count // (4 * workers))
+            rows = list(pool.map(_realization_task, tasks, chunksize=chunk))
+    out: dict[str, Any] = {key: np.array([row[key] for row in rows]) for key in rows[0]}
+    out["step1_time"] = setup.sample_time * np.arange(out["epsilon_a"].shape[1])
+    out["step2_time"] = setup.sample_time * np.arange(out["two_r"].shape[1])
+    return out
+
+
+def improvement(errors: np.ndarray, initial: np.ndarray | None = None) -> float:
+    """Average improvement ``S(0) / S(M)`` (4.23): mean initial over mean final absolute error.
+
+    Parameters
+    ----------
+    errors : numpy.ndarray, shape (runs, N + 1)
+        Relative errors ``epsilon(k)`` (4.22) of each run.
+    initial : numpy.ndarray, shape (runs,), optional
+        Initial errors to use instead of ``errors[:, 0]``: the errors of the uncalibrated
+        nominal parameters, for the improvement over the whole two-step procedure.
+
+    Examples
+    --------
+    >>> improvement(np.array([[0.02, 0.001], [-0.01, 0.0005]]))
+    20.0
+    >>> improvement(np.array([[0.01, 0.001], [-0.01, 0.0005]]), np.array([0.02, 0.01]))
+    20.0
+    """
     S = np.mean(np.abs(errors), axis=0)  # (4.23) S(k) = E|epsilon(k)|
-    return float(S[0] / S[-1])
+    start = S[0] if initial is None else float(np.mean(np.abs(initial)))
+    return float(start / S[-1])
 
 
 def last_samples(errors: np.ndarray, count: int = 50) -> tuple[float, float]:
@@ -373,8 +451,11 @@ def run(quick: bool = False) -> StudyResult:
     # -- Figs 4.3 and 4.6, one-step baseline: Monte Carlo --------------------------------------
     mc = monte_carlo(runs)
     ours["Fig 4.3 improvement of gamma_a, S(0)/S(M)"] = improvement(mc["epsilon_a"])
-    ours["Fig 4.6 improvement of gamma_r, S(0)/S(M)"] = improvement(mc["two_r"])
-    ours["Fig 4.6 improvement of gamma_b, S(0)/S(M)"] = improvement(mc["two_b"])
+    uncalibrated = mc["uncalibrated"]  # (4.22) of the nominal parameters, before step 1
+    ours["Fig 4.6 improvement of gamma_r, S(uncalibrated)/S(M)"] = improvement(
+        mc["two_r"], uncalibrated[:, 1])
+    ours["Fig 4.6 improvement of gamma_b, S(uncalibrated)/S(M)"] = improvement(
+        mc["two_b"], uncalibrated[:, 2])
     final = {key: float(np.mean(np.abs(mc[key][:, -1]))) for key in ("two_r", "two_b", "one_r",
                                                                     "one_b")}
     ours["One-step filter (Larsen 1998) against two-step: final S_r and S_b"] = (
@@ -415,30 +496,45 @@ def run(quick: bool = False) -> StudyResult:
 
     # -- tables ---------------------------------------------------------------------------
     m_a, s_a = last_samples(mc["epsilon_a"])
-    summary = pd.DataFrame(
-        [
-            {"factor": "gamma_a (step 1)", "S(0) [%]": 100 * np.mean(np.abs(mc["epsilon_a"][:, 0])),
-             "S(M) [%]": 100 * np.mean(np.abs(mc["epsilon_a"][:, -1])),
-             "improvement": improvement(mc["epsilon_a"]), "thesis": 54.0},
-            {"factor": "gamma_r (two-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["two_r"][:, 0])),
-             "S(M) [%]": 100 * final["two_r"], "improvement": improvement(mc["two_r"]),
-             "thesis": 75.0},
-            {"factor": "gamma_b (two-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["two_b"][:, 0])),
-             "S(M) [%]": 100 * final["two_b"], "improvement": improvement(mc["two_b"]),
-             "thesis": 81.0},
-            {"factor": "gamma_r (one-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["one_r"][:, 0])),
-             "S(M) [%]": 100 * final["one_r"], "improvement": improvement(mc["one_r"]),
-             "thesis": math.nan},
-            {"factor": "gamma_b (one-step)", "S(0) [%]": 100 * np.mean(np.abs(mc["one_b"][:, 0])),
-             "S(M) [%]": 100 * final["one_b"], "improvement": improvement(mc["one_b"]),
-             "thesis": math.nan},
-        ]
-    ).set_index("factor")
+    rows = []
+    for label, key, column, thesis in (
+        ("gamma_a (step 1)", "epsilon_a", 0, 54.0),
+        ("gamma_r (two-step)", "two_r", 1, 75.0),
+        ("gamma_b (two-step)", "two_b", 2, 81.0),
+        ("gamma_r (one-step)", "one_r", 1, math.nan),
+        ("gamma_b (one-step)", "one_b", 2, math.nan),
+    ):
+        errors = mc[key]
+        rows.append({
+            "factor": label,
+            "S(uncalibrated) [%]": 100 * np.mean(np.abs(uncalibrated[:, column])),
+            "S(0) [%]": 100 * np.mean(np.abs(errors[:, 0])),
+            "S(M) [%]": 100 * np.mean(np.abs(errors[:, -1])),
+            "S(uncalibrated)/S(M)": improvement(errors, uncalibrated[:, column]),
+            "S(0)/S(M)": improvement(errors),
+            "thesis": thesis,
+        })
+    summary = pd.DataFrame(rows).set_index("factor")
+    residual = mc["epsilon_a"][:, -1]
+    notes.append(
+        "Step 2 inherits the step-1 residual: over the runs the final two-step errors correlate "
+        f"with the final step-1 error epsilon_a(M) (r = "
+        f"{np.corrcoef(mc['two_r'][:, -1], residual)[0, 1]:.3f} for epsilon_r, "
+        f"{np.corrcoef(mc['two_b'][:, -1], residual)[0, 1]:.3f} for epsilon_b), because step 2 "
+        "keeps the average gain: the straights then fit k_r - k_l and the spot turns k_a / b, "
+        "so epsilon_r(M) ~ epsilon_b(M) ~ epsilon_a(M) and S_r(M) ~ S_b(M) ~ S_a(M). The "
+        "factors are then ratios of initial errors: S(uncalibrated) is 1 % for k_r and b "
+        "(U(-2 %, 2 %)) and 2/3 % for the average, so gamma_r ~ gamma_b ~ 1.5 gamma_a "
+        "(thesis: 75, 81 = 1.5 x 54). The hand-over start S_r(0) = |(k_r - k_l)| / 2 error is "
+        "also 2/3 %, so S_r(0)/S_r(M) ~ gamma_a (column S(0)/S(M)); the thesis's 75 > 54 "
+        "shows its factor is counted from the uncalibrated k_r."
+    )
     notes.append(
         f"Step 1, last 50 samples (4.24): mean |m| = {100 * m_a:.4f} %, mean sigma = "
         f"{100 * s_a:.5f} % (the thesis's values were lost)."
     )
-    tables = [Table("Monte Carlo improvement factors S(0)/S(M) (4.23)", summary.round(5)),
+    tables = [Table("Monte Carlo improvement factors (4.23): from the uncalibrated parameters "
+                    "and from each filter's start", summary.round(5)),
               Table("Table 4.1 (reconstruction): observability condition numbers", table41)]
     if not quick:
         tables.append(Table("Sensitivity of the factors to the guessed camera noise "
@@ -467,10 +563,11 @@ def sensitivity(runs: int = 20, scales: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0)
         rows.append({"camera position std [mm]": 1e3 * setup.camera_position_std,
                      "camera heading std [mrad]": 1e3 * setup.camera_heading_std,
                      "gamma_a (54)": improvement(mc["epsilon_a"]),
-                     "gamma_r (75)": improvement(mc["two_r"]),
-                     "gamma_b (81)": improvement(mc["two_b"]),
-                     "gamma_r one-step": improvement(mc["one_r"]),
-                     "gamma_b one-step": improvement(mc["one_b"])})
+                     "gamma_r (75)": improvement(mc["two_r"], mc["uncalibrated"][:, 1]),
+                     "gamma_b (81)": improvement(mc["two_b"], mc["uncalibrated"][:, 2]),
+                     "gamma_r from hand-over S_r(0)": improvement(mc["two_r"]),
+                     "gamma_r one-step": improvement(mc["one_r"], mc["uncalibrated"][:, 1]),
+                     "gamma_b one-step": improvement(mc["one_b"], mc["uncalibrated"][:, 2])})
     return pd.DataFrame(rows).round(2)
 
 
