@@ -83,42 +83,69 @@ def measurement_norm(measurement: Any, weights: Any = 18.0, p: float = 1.0,
     return float(np.sum(a * np.abs(y) ** q) ** (p / q))
 
 
+def literal_measurement_norm(measurement: Any, weights: Any = 18.0, p: float = 1.0,
+                             q: float = 2.0) -> float:
+    """The norm of (4.96) as printed, ``||y|| = (sum_j a_j |y_j|^p)^(1/q)``.
+
+    Examples
+    --------
+    >>> round(literal_measurement_norm([0.0, 1e-3, 0.0]), 6)   # sqrt(18e-3)
+    0.134164
+    """
+    y = as_vector(measurement, "measurement", 3)
+    a = as_vector(weights, "weights", 3)
+    p = as_positive(p, "p")
+    q = as_positive(q, "q")
+    return float(np.sum(a * np.abs(y) ** p) ** (1.0 / q))
+
+
 def time_varying_gains(
     kappa0: Any = 1.0, weights: Any = 18.0, p: float = 1.0, q: float = 2.0,
-    form: str = "reconstruction",
+    form: str = "literal",
 ) -> GainLaw:
     """Gains that vanish as the robot comes to rest (4.94)-(4.97).
 
     The thesis requires ``kappa_i -> 0`` for ``||y|| -> 0``, ``kappa_i -> kappa0_i`` for
-    ``||y|| -> inf``, monotone, ``0 < kappa0_i < 2``; its formula is damaged. Two readings:
+    ``||y|| -> inf``, monotone, ``0 < kappa0_i < 2``. Two readings of the damaged formulas:
 
-    * ``form="reconstruction"`` (DETAILS 5.5, reproduces the thesis's numbers best):
-      ``kappa_i = kappa0_i (1 - exp(-||y||))`` with ``||y|| = (sum a_j |y_j|^q)^(p/q)``;
-    * ``form="literal"``: ``kappa_i = kappa0_i exp(-1 / ||y||)`` with
-      ``||y|| = (sum a_j |y_j|^p)^(1/q)``.
+    * ``form="literal"`` (default; the formulas as printed, minus signs restored):
+      ``kappa_i = kappa0_i exp(-1 / ||y||)`` (4.95) with
+      ``||y|| = (sum_j a_j |y_j|^p)^(1/q)`` (4.96). With uniform +-1 mm noise on all three
+      measurements it reproduces the thesis's 1.6 mm and the factors 28 and 9 (study
+      ``posture_stabilization``); with noise on ``y2`` alone its gains are tiny
+      (5.8e-4 at 1 mm).
+    * ``form="reconstruction"`` (DETAILS 5.5): ``kappa_i = kappa0_i (1 - exp(-||y||))`` with
+      ``||y|| = (sum_j a_j |y_j|^q)^(p/q)``.
 
-    Settings of the thesis's simulation: ``p = 1, q = 2, a_j = 18, kappa0_i = 1``.
+    Settings of the thesis's simulation: ``p = 1, q = 2, a_j = 18, kappa0_i = 1``. The law is
+    evaluated on the measurement the observer incorporates, ``y(k+1)``.
 
     Examples
     --------
     >>> law = time_varying_gains()
-    >>> law(np.zeros(3)), law(np.array([10.0, 0.0, 0.0])).round(6)
-    (array([0., 0., 0.]), array([1., 1., 1.]))
+    >>> law(np.zeros(3)), law(np.array([0.0, 1e-3, 0.0])).round(6)   # exp(-1/sqrt(0.018))
+    (array([0., 0., 0.]), array([0.000579, 0.000579, 0.000579]))
+    >>> time_varying_gains(form="reconstruction")(np.array([10.0, 0.0, 0.0])).round(6)
+    array([1., 1., 1.])
     """
     k0 = as_vector(kappa0, "kappa0", 3)
     if np.any(k0 <= 0.0) or np.any(k0 >= 2.0):
         raise InvalidArgumentError("kappa0", "0 < kappa0_i < 2 (4.96)", k0)
     a = as_vector(weights, "weights", 3)
+    if np.any(a <= 0.0):
+        raise InvalidArgumentError("weights", "a_j > 0 (4.96)", a)
+    p = as_positive(p, "p")
+    q = as_positive(q, "q")
     if form not in ("reconstruction", "literal"):
         raise InvalidArgumentError("form", "'reconstruction' or 'literal'", form)
 
     def law(measurement: FloatArray) -> FloatArray:
         y = np.abs(np.asarray(measurement, dtype=float))
         if form == "reconstruction":
-            norm = float(np.sum(a * y**q) ** (p / q))  # (4.96)
+            norm = float(np.sum(a * y**q) ** (p / q))  # (4.96), reconstruction
             return np.asarray(k0 * (1.0 - math.exp(-norm)))  # (4.95), reconstruction
-        norm = float(np.sum(a * y**p) ** (1.0 / q))
-        return np.asarray(k0 * (math.exp(-1.0 / norm) if norm > 0 else 0.0))  # (4.95) literal
+        norm = float(np.sum(a * y**p) ** (1.0 / q))  # (4.96) as printed
+        return np.asarray(k0 * (math.exp(-1.0 / norm) if norm > 0 else 0.0))  # (4.95) as printed
 
     return law
 

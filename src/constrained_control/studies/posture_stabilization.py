@@ -9,16 +9,24 @@
 * Figs 4.21-4.22: the observer (4.84)-(4.93) with constant gains ``kappa_i = 0.2`` and the
   time-varying gains (4.94)-(4.97) with ``p = 1, q = 2, a_j = 18, kappa0_i = 1``.
 
-Reconstructions (DETAILS 5.5): the ``2 pi`` in ``u1`` and the ``1/pi`` in the ``x3`` peak are
-restored; the time-varying gain law is ``kappa0 (1 - exp(-||y||))`` with
-``||y|| = sqrt(18 sum y_j^2)``; the literal reading ``kappa0 exp(-1/||y||)`` with
-``||y|| = (18 sum |y_j|)^(1/2)`` runs beside it for comparison (DETAILS found it does not
-reproduce the thesis; here, from rest, its tiny gains give even smaller errors); the noise of
-Fig 4.22 is uniform +-1 mm on ``y2`` only. Steady state (Fig 4.22b) is measured from rest at
-the origin (``z = z_hat = 0``), samples 1000-1100, because with the vanishing gains the
-transient from Fig 4.20's start decays over thousands of samples; the factors then vary
-strongly between noise realizations, so the study reports the median over seeded
-realizations and their range.
+Reconstructions: the ``2 pi`` in ``u1`` and the ``1/pi`` in the ``x3`` peak are restored
+(DETAILS 5.5). The time-varying gain law is (4.95)-(4.96) **as printed** (minus signs
+restored), ``kappa_i = kappa0_i exp(-1/||y||)`` with ``||y|| = (sum_j a_j |y_j|^p)^(1/q)``,
+i.e. ``exp(-1/sqrt(18 sum |y_j|))``. The law depends on all three measurements, and the noise
+of Figs 4.21-4.22 is taken as uniform +-1 mm on **all three** (``FILTER_NOISE``): Fig 4.22b's
+axis, which holds the norm of the measurement noise, reaches 1.5e-3, while noise on ``y2``
+alone never exceeds 1e-3 (over 100 samples the norm of three uniform components peaks at
+1.43-1.65e-3, of two at 1.25-1.39e-3). With that noise the printed law reproduces the
+thesis's 1.6 mm and the factors 28 and 9 together; with noise on ``y2`` only its gains are
+about 6e-4 and the errors far smaller than the thesis's (0.39 mm, factors 190 and 64).
+DETAILS 5.5's reconstruction ``kappa0 (1 - exp(-sqrt(18 sum y_j^2)))`` runs beside it; it
+too reproduces the thesis with the three-component noise (1.4 mm) but not with ``y2`` only
+(1.08 mm). The identification is not unique: the table of :func:`sensitivity` changes one
+guess at a time (law, ``a_j``, ``kappa0``, noise components and size). Steady state
+(Fig 4.22b) is measured from rest at the origin (``z = z_hat = 0``), samples 1000-1100,
+because with the vanishing gains the transient from Fig 4.20's start decays over hundreds of
+samples; the factors vary several-fold between noise realizations, so the study reports the
+median over seeded realizations and their range.
 
 Examples
 --------
@@ -53,7 +61,10 @@ from constrained_control.studies.base import StudyResult, Table
 
 CONTROLLER = MorinSamsonController(k2=0.1, a=0.25, period=10.0)  # Fig 4.20
 START = np.array([-0.1, 0.5, math.radians(10.0)])  # (x, y, theta), Fig 4.20
-NOISE_BOUND = 1e-3  # uniform +-1 mm on y2 (DETAILS 5.5 inference)
+NOISE_BOUND = 1e-3  # 1 mm bounded measurement error (4.4.2-4.4.3)
+# Figs 4.21-4.22 and the filtered x1 suprema: uniform +-1 mm on all three measurements
+# (reconstruction, see the module docstring); Table 4.3 keeps its noise on y2 only.
+FILTER_NOISE = (0, 1, 2)
 
 
 def fig_4_20(duration: float = 50.0, points_per_period: int = 200) -> dict[str, Any]:
@@ -126,36 +137,105 @@ def table_4_3(periods: int, seed: int = 43) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def filtering(seeds: int, steady: tuple[int, int] = (1000, 1100)) -> dict[str, Any]:
-    """Figs 4.21-4.22: no filtering, constant and time-varying gains over seeded noise."""
+def filter_noise(rng: np.random.Generator, samples: int, components: tuple[int, ...] = (0, 1, 2),
+                 bound: float = NOISE_BOUND) -> np.ndarray:
+    """Uniform measurement errors ``|e_j| <= bound`` on the given components, (samples, 3)."""
+    e = np.zeros((samples, 3))
+    e[:, list(components)] = rng.uniform(-bound, bound, (samples, len(components)))
+    return e
+
+
+def _runs(e: np.ndarray, laws: dict[str, Any], z0: np.ndarray | None = None) -> dict[str, Any]:
+    """No filtering, constant gains 0.2 and the given gain laws on one noise sequence."""
     ctrl = CONTROLLER
-    laws = {"constant (0.2)": constant_gains(0.2), "time-varying": time_varying_gains(),
-            "time-varying, literal (4.95)": time_varying_gains(form="literal")}
+    z0 = np.zeros(3) if z0 is None else z0
+    runs = {"none": closed_loop(ctrl, z0, e),
+            "constant (0.2)": closed_loop(ctrl, z0, e, PostureObserver(ctrl, constant_gains(0.2)),
+                                          np.zeros(3))}
+    for name, law in laws.items():
+        runs[name] = closed_loop(ctrl, z0, e, PostureObserver(ctrl, law), np.zeros(3))
+    return runs
+
+
+def _window_rows(runs: dict[str, Any], window: slice, **labels: Any) -> list[dict[str, Any]]:
+    return [{**labels, "filter": name,
+             "mean ||error||": float(np.mean(np.linalg.norm(run["error"][window], axis=1))),
+             "sup |x1(k+1/2)|": float(np.max(np.abs(run["x1_half"][window])))}
+            for name, run in runs.items()]
+
+
+def filtering(seeds: int, steady: tuple[int, int] = (1000, 1100),
+              components: tuple[int, ...] = FILTER_NOISE) -> dict[str, Any]:
+    """Figs 4.21-4.22: no filtering, constant and time-varying gains over seeded noise."""
+    laws = {"time-varying": time_varying_gains(form="literal"),
+            "time-varying, DETAILS reconstruction": time_varying_gains(form="reconstruction")}
     start, stop = steady
     rows = []
     transient: dict[str, Any] = {}
     for seed in range(seeds):
-        rng = np.random.default_rng([4022, seed])
-        e = np.zeros((stop + 1, 3))
-        e[:, 1] = rng.uniform(-NOISE_BOUND, NOISE_BOUND, stop + 1)
-        runs = {"none": closed_loop(ctrl, np.zeros(3), e)}
-        for name, law in laws.items():
-            runs[name] = closed_loop(ctrl, np.zeros(3), e, PostureObserver(ctrl, law), np.zeros(3))
-        window = slice(start, stop)
-        for name, run in runs.items():
-            rows.append({"seed": seed, "filter": name,
-                         "mean ||error||": float(np.mean(np.linalg.norm(run["error"][window],
-                                                                       axis=1))),
-                         "sup |x1(k+1/2)|": float(np.max(np.abs(run["x1_half"][window])))})
+        e = filter_noise(np.random.default_rng([4022, seed]), stop + 1, components)
+        runs = _runs(e, laws)
+        rows += _window_rows(runs, slice(start, stop), seed=seed)
         if seed == 0:
-            z0 = to_chained(START)
-            e0 = e[:101]
-            transient = {"none": closed_loop(ctrl, z0, e0)}
-            for name in ("constant (0.2)", "time-varying", "time-varying, literal (4.95)"):
-                transient[name] = closed_loop(ctrl, z0, e0, PostureObserver(ctrl, laws[name]),
-                                              np.zeros(3))
+            transient = _runs(e[:101], laws, to_chained(START))
             transient["steady"] = runs
     return {"rows": pd.DataFrame(rows), "transient": transient}
+
+
+# (label, gain law, noise components, noise bound): one guessed quantity changed at a time
+SENSITIVITY: tuple[tuple[str, Any, tuple[int, ...], float], ...] = (
+    ("as printed, noise on y1-y3, 1 mm (the study)", time_varying_gains(), FILTER_NOISE, 1e-3),
+    ("as printed, noise on y2 only", time_varying_gains(), (1,), 1e-3),
+    ("as printed, noise on y1, y2", time_varying_gains(), (0, 1), 1e-3),
+    ("as printed, noise 0.5 mm", time_varying_gains(), FILTER_NOISE, 0.5e-3),
+    ("as printed, noise 2 mm", time_varying_gains(), FILTER_NOISE, 2e-3),
+    ("as printed, a_j = 9", time_varying_gains(weights=9.0), FILTER_NOISE, 1e-3),
+    ("as printed, a_j = 36", time_varying_gains(weights=36.0), FILTER_NOISE, 1e-3),
+    ("as printed, kappa0 = 0.5", time_varying_gains(kappa0=0.5), FILTER_NOISE, 1e-3),
+    ("DETAILS reconstruction, noise on y1-y3", time_varying_gains(form="reconstruction"),
+     FILTER_NOISE, 1e-3),
+    ("DETAILS reconstruction, noise on y2 only", time_varying_gains(form="reconstruction"),
+     (1,), 1e-3),
+    ("DETAILS form, ||y|| = 9 |y|_2, noise on y2 only",
+     time_varying_gains(weights=81.0, form="reconstruction"), (1,), 1e-3),
+)
+
+
+def sensitivity(seeds: int, steady: tuple[int, int] = (1000, 1100)) -> pd.DataFrame:
+    """Factors and ``x1`` peaks when one guessed quantity of Fig 4.22 changes.
+
+    Each row changes the gain law (form, ``a_j``, ``kappa0``) or the noise (components,
+    bound) of the study's setting; medians and ranges over ``seeds`` seeded realizations,
+    peaks the largest over all of them.
+    """
+    start, stop = steady
+    window = slice(start, stop)
+    frames: dict[str, list[dict[str, Any]]] = {label: [] for label, *_ in SENSITIVITY}
+    for seed in range(seeds):
+        for noise in dict.fromkeys((components, bound) for _, _, components, bound in SENSITIVITY):
+            e = filter_noise(np.random.default_rng([4022, seed]), stop + 1, *noise)
+            base = _window_rows(_runs(e, {}), window, seed=seed)  # none and constant, shared
+            for label, law, components, bound in SENSITIVITY:
+                if (components, bound) == noise:
+                    tv = closed_loop(CONTROLLER, np.zeros(3), e, PostureObserver(CONTROLLER, law),
+                                     np.zeros(3))
+                    frames[label] += base + _window_rows({"tv": tv}, window, seed=seed)
+    rows = []
+    for label, frame in frames.items():
+        data = pd.DataFrame(frame)
+        err = data.pivot(index="seed", columns="filter", values="mean ||error||")
+        sup = data.pivot(index="seed", columns="filter", values="sup |x1(k+1/2)|").max()
+        none_tv = err["none"] / err["tv"]
+        const_tv = err["constant (0.2)"] / err["tv"]
+        rows.append({"setting": label,
+                     "none / time-varying (median)": float(none_tv.median()),
+                     "range": f"{none_tv.min():.1f}-{none_tv.max():.1f}",
+                     "constant / time-varying (median)": float(const_tv.median()),
+                     "range ": f"{const_tv.min():.1f}-{const_tv.max():.1f}",
+                     "sup x1 time-varying [mm]": 1e3 * float(sup["tv"]),
+                     "sup x1 constant [mm]": 1e3 * float(sup["constant (0.2)"]),
+                     "sup x1 none [mm]": 1e3 * float(sup["none"])})
+    return pd.DataFrame(rows).set_index("setting")
 
 
 def run(quick: bool = False) -> StudyResult:
@@ -164,7 +244,8 @@ def run(quick: bool = False) -> StudyResult:
     Parameters
     ----------
     quick : bool
-        8 noise realizations and 5000 Monte Carlo periods instead of 40 and 50000.
+        8 noise realizations (4 for the sensitivity table) and 5000 Monte Carlo periods
+        instead of 40 (20) and 50000.
     """
     ours: dict[str, float | str] = {}
     notes: list[str] = []
@@ -207,14 +288,16 @@ def run(quick: bool = False) -> StudyResult:
     ours["sup x1(k+1/2) no filtering [mm]"] = 1e3 * float(sup["none"].max())
     ours["sup x1(k+1/2) time-varying gains [mm]"] = 1e3 * float(sup["time-varying"].max())
     ours["sup x1(k+1/2) constant gains [mm]"] = 1e3 * float(sup["constant (0.2)"].max())
+    sens = sensitivity(4 if quick else 20)
     notes.append(
-        f"Fig 4.22 factors over {seeds} noise realizations (steady state, samples 1000-1100): "
+        f"Fig 4.22 factors over {seeds} noise realizations (uniform +-1 mm on y1, y2, y3; "
+        "steady state, samples 1000-1100; gain law (4.95)-(4.96) as printed): "
         f"none/time-varying {none_tv.min():.1f}-{none_tv.max():.1f}, "
         f"constant/time-varying {const_tv.min():.1f}-{const_tv.max():.1f}, "
         f"none/constant {none_const.min():.2f}-{none_const.max():.2f}."
     )
     at25 = {name: float(np.linalg.norm(filt["transient"][name]["error"][25]))
-            for name in ("constant (0.2)", "time-varying", "time-varying, literal (4.95)")}
+            for name in ("constant (0.2)", "time-varying", "time-varying, DETAILS reconstruction")}
     notes.append(
         "Fig 4.22a transient from Fig 4.20's start with z_hat(0) = 0 (||error(0)|| = "
         f"{np.linalg.norm(to_chained(START)):.3f}): ||error|| after 25 samples "
@@ -230,10 +313,13 @@ def run(quick: bool = False) -> StudyResult:
         tables=[Table("Table 4.3: closed forms against Monte Carlo "
                       f"({periods} periods, 1 mm noise on y2)", table43.round(8)),
                 Table("Figs 4.21-4.22: estimation error and x1 peaks by filter "
-                      "(uniform +-1 mm on y2)", summary)],
+                      "(uniform +-1 mm on y1, y2, y3)", summary),
+                Table("Fig 4.22 and the x1 suprema: sensitivity to the guessed gain law and "
+                      "noise (one change at a time; medians, ranges over "
+                      f"{4 if quick else 20} realizations, peaks over all)", sens.round(2))],
         figures=_figures(fig20, filt), notes=notes,
     )
-    result.data.update({"fig20": fig20, "filtering": frame})
+    result.data.update({"fig20": fig20, "filtering": frame, "sensitivity": sens})
     return result
 
 
