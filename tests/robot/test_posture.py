@@ -54,6 +54,26 @@ def test_perfect_measurements_contract_x2_by_k2():
     assert z2[1] == pytest.approx(0.1 * z1[1])  # then exactly k2 per period
 
 
+def test_closed_form_sums_4_77_and_4_81():
+    # (4.77) perfect measurements: x2(k+1) = k2^(k+1) x20 + k2^k x30 (a |x20|^(1/2) - x10 / 2)
+    z0 = to_chained([-0.1, 0.5, math.radians(10)])
+    run = CTRL.simulate(z0, 8)
+    k = np.arange(8)
+    expected = 0.1 ** (k + 1) * z0[1] + 0.1**k * z0[2] * (0.25 * math.sqrt(z0[1]) - 0.5 * z0[0])
+    np.testing.assert_allclose(run["state"][1:, 1], expected, rtol=1e-12, atol=1e-15)
+    # (4.80)-(4.82) noise on y2 only: x1 = x3 = 0 and
+    # x2(k+1) = k2^(k+1) x20 + (k2 - 1) sum_i k2^(k-i) e2(i)
+    rng = np.random.default_rng(6)
+    e = np.zeros((12, 3))
+    e[:, 1] = rng.uniform(-1e-3, 1e-3, 12)
+    run = CTRL.simulate([0.0, 0.02, 0.0], 12, noise=e)
+    assert np.all(run["state"][:, [0, 2]] == 0.0)
+    for n in range(12):
+        i = np.arange(n + 1)
+        x2 = 0.1 ** (n + 1) * 0.02 + (0.1 - 1) * np.sum(0.1 ** (n - i) * e[i, 1])
+        assert run["state"][n + 1, 1] == pytest.approx(x2, rel=1e-12, abs=1e-17)
+
+
 def test_peaks_of_4_83():
     y = np.array([0.0, 4e-4, 0.0])
     tau = np.linspace(0, 10, 4001)
@@ -77,6 +97,9 @@ def test_table_4_3_gaussian_moments_against_monte_carlo():
     assert np.var(run["state"][20:, 1]) == pytest.approx(closed["var_x2"], rel=0.04)
     assert np.var(run["x3_quarter"][20:]) == pytest.approx(closed["var_x3_quarter"], rel=0.03)
     assert np.var(run["measurement"][20:, 1]) == pytest.approx(closed["var_y2"], rel=0.04)
+    # the Gaussian expectations of x2, x3, y2 in Table 4.3 are zero (5 standard errors)
+    for values in (run["state"][20:, 1], run["x3_quarter"][20:], run["measurement"][20:, 1]):
+        assert abs(np.mean(values)) < 5 * np.std(values) / math.sqrt(values.size)
 
 
 def test_table_4_3_suprema_bound_the_bounded_noise_response():
@@ -88,7 +111,8 @@ def test_table_4_3_suprema_bound_the_bounded_noise_response():
     closed = noise_statistics(0.1, 0.25, bound=1e-3)
     assert closed["sup_x1_half"] == pytest.approx(0.02236, rel=1e-3)  # the thesis's 22 mm
     for key, values in (("sup_x1_half", run["x1_half"]), ("sup_x2", run["state"][:, 1]),
-                        ("sup_x3_quarter", run["x3_quarter"])):
+                        ("sup_x3_quarter", run["x3_quarter"]),
+                        ("sup_y2", run["measurement"][:, 1])):
         peak = np.max(np.abs(values))
         assert 0.9 * closed[key] < peak <= closed[key] * (1 + 1e-12), key
     # the worst case is attained by a worst-case noise sequence: -e_bar, ..., -e_bar, +e_bar

@@ -1,5 +1,7 @@
 """Study posture_stabilization (thesis 4.4): pieces by default, the quick study under slow."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -20,6 +22,21 @@ def test_table_4_3_quick():
     assert np.all((uniform["ratio"] <= 1 + 1e-12) & (uniform["ratio"] > 0.8))
 
 
+def test_sensitivity_rows_obey_the_scaling_of_the_printed_norm():
+    # ||y||^2 = a_j sum |y_j| (4.96): halving a_j gives the gains of halved noise, so the
+    # factors agree (the loop is linear to first order at rest) and the x1 peaks, which go
+    # with the square root of the noise, differ by sqrt(2)
+    frame = study.sensitivity(seeds=1, steady=(200, 300))
+    half_noise = frame.loc["as printed, noise 0.5 mm"]
+    half_weight = frame.loc["as printed, a_j = 9"]
+    for column in ("none / time-varying (median)", "constant / time-varying (median)"):
+        assert half_noise[column] == pytest.approx(half_weight[column], rel=0.02)
+    assert (half_weight["sup x1 time-varying [mm]"] / half_noise["sup x1 time-varying [mm]"]
+            == pytest.approx(math.sqrt(2), rel=0.02))
+    # with noise on y2 alone the printed law's gains are tiny (about 6e-4): far smaller errors
+    assert frame.loc["as printed, noise on y2 only", "sup x1 time-varying [mm]"] < 0.6
+
+
 @pytest.mark.slow
 def test_quick_study_against_the_thesis():
     result = study.run(quick=True)
@@ -28,5 +45,8 @@ def test_quick_study_against_the_thesis():
                      "Appendix B and (4.75) agree with the integrated unicycle",
                      "Table 4.3 closed forms agree with Monte Carlo",
                      "sup x1(k+1/2) no filtering [mm]", "sup x1(k+1/2) constant gains [mm]",
+                     "sup x1(k+1/2) time-varying gains [mm]",
+                     "Fig 4.22 time-varying gains vs no filtering (median factor)",
+                     "Fig 4.22 time-varying vs constant gains (median factor)",
                      "Fig 4.22 constant gains vs no filtering (median factor)"):
         assert frame.loc[quantity, "holds"], quantity
