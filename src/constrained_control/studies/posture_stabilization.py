@@ -348,7 +348,8 @@ def _figures(fig20: dict[str, Any], filt: dict[str, Any]) -> dict[str, Any]:
     t = CONTROLLER.period * np.arange(states.shape[0])
     for i, style in enumerate(("--", ":", "-")):
         ax.plot(t, states[:, i], style, label=f"x{i + 1}")
-    ax.set(xlabel="Time [s]", ylabel="States", title="Fig 4.21: noisy y2, no filtering")
+    ax.set(xlabel="Time [s]", ylabel="States",
+           title="Fig 4.21: +-1 mm noise on y1-y3, no filtering")
     ax.legend()
     figures["fig_4_21"] = fig
 
