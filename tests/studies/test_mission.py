@@ -43,23 +43,58 @@ def test_wheel_speeds_respect_the_limits(flown):
     assert np.abs(true).max() <= 1.02 * study.WHEEL_LIMIT
 
 
-def test_hand_over_to_posture_stabilization(flown):
-    """The first posture-stabilization command is the Morin-Samson closed form on the fused
-    estimate, and it starts from rest: the jump is that command, under 0.1 m/s."""
-    traj = flown["trajectory"]
+@pytest.fixture(scope="module")
+def twin():
+    return study.fly(seed=1, transfer_time=None)
+
+
+def test_hand_over_without_the_transfer_is_the_posture_command(twin):
+    """Twin without the transfer: the first posture-stabilization command is the Morin-Samson
+    closed form on the fused estimate, applied as it is (the jump the transfer removes)."""
+    traj = twin["trajectory"]
     events = [str(e) for e in traj.info["event"]]
     k = events.index("goal") + 1
-    commanded, _ = study.wheel_velocities(flown)
-    assert np.abs(commanded[k - 1]).max() < 1e-12  # the path reference had come to rest
-    executor, plan = flown["executor"], flown["plan"]
+    commanded, _ = study.wheel_velocities(twin)
+    executor, plan = twin["executor"], twin["plan"]
     # the fused estimate the controller used at sample k (after the update of sample k)
     estimate = np.array([traj.info[f"estimate_{n}"][k] for n in ("x", "y", "theta")])
     error = executor._goal_error(plan, estimate)
-    ms = flown["posture"]
+    ms = twin["posture"]
     first = wheels_from_body(velocity_from_chained(error, ms.inputs(error, 0.0)),
-                             flown["nominal"].wheel_base)
+                             twin["nominal"].wheel_base)
     np.testing.assert_allclose(commanded[k], first, atol=2e-4)  # calibrated vs nominal base
-    assert np.abs(commanded[k] - commanded[k - 1]).max() < 0.1
+    assert study.handover_jump(twin) == pytest.approx(
+        np.abs(commanded[k] - commanded[k - 1]).max())
+
+
+def test_hand_over_with_the_transfer_is_an_order_smaller(flown, twin):
+    """With the transfer state of (2.82) the posture controller starts at the applied input:
+    the jump is the one-sample change of its command, measured 0.0009 m/s against 0.019 m/s
+    without (requirement: below a tenth), and the difference fades without a bump."""
+    jump, plain = study.handover_jump(flown), study.handover_jump(twin)
+    assert jump < 0.1 * plain
+    traj = flown["trajectory"]
+    k = [str(e) for e in traj.info["event"]].index("goal") + 1
+    commanded, _ = study.wheel_velocities(flown)
+    assert np.abs(np.diff(commanded[k - 1:k + 25], axis=0)).max() < 0.01  # the first second
+
+
+def test_rate_change_before_the_last_corner_does_not_cut_the_wheels(flown):
+    """The camera rate starts at 28 s, just before the last corner (s = 4.9 m): the commanded
+    wheel speeds change by less than 0.05 m/s per sample from there to the goal (measured
+    0.035), where the first-order path speed law cut them by 0.24 m/s in one sample."""
+    traj = flown["trajectory"]
+    events = [str(e) for e in traj.info["event"]]
+    start, stop = events.index("rate"), events.index("goal")
+    s = np.asarray(traj.info["position"])
+    assert s[start] < 4.9 < s[stop]  # the corner is passed at the camera rate
+    commanded, _ = study.wheel_velocities(flown)
+    assert np.abs(np.diff(commanded[start - 1:stop + 1], axis=0)).max() < 0.05
+    old = study.fly(seed=1, path_speed_law="first_order")
+    events = [str(e) for e in old["trajectory"].info["event"]]
+    start, stop = events.index("rate"), events.index("goal")
+    commanded, _ = study.wheel_velocities(old)
+    assert np.abs(np.diff(commanded[start - 1:stop + 1], axis=0)).max() > 0.2
 
 
 def test_final_posture_and_calibration(flown):

@@ -16,8 +16,16 @@ quantization) whose odometry is off by a few per mille (``gamma_r = 1.01``,
 3. **obstacle** on the second straight for 6 s: the execution pauses and resumes the same plan;
    **rate change** on the last straight (28 s): from then on the execution revises the path
    speed only at the camera fixes (every 25 samples) instead of at every encoder sample;
-4. **goal**: posture stabilization (Morin and Samson, (4.72)) takes over at the end of the path
-   and the mission is accomplished within 1 cm and 0.02 rad.
+4. **goal**: the target posture is turned by 0.1 rad against the last straight, so the path
+   follower alone does not reach it; posture stabilization (Morin and Samson, (4.72)) takes
+   over at the end of the path through the bumpless-transfer machinery (latent on the applied
+   input, transfer state by (2.82) fading with 0.5 s) and the mission is accomplished within
+   1 cm and 0.02 rad. A twin without the transfer (``transfer_time=None``) measures the jump
+   the transfer removes.
+
+The path speed is revised by the second-order path velocity controller (path acceleration
+within the plan's 0.3 m/s^2), so the rate change, which now falls just before the last corner,
+does not cut the wheel speed.
 
 Chapter 3 has no numbers: the checks are the architecture's claims as verdicts and this
 library's measurements as informational values.
@@ -64,6 +72,8 @@ ERRORS = SystematicErrors(scaling=1.0, right=1.01, wheel_base=0.985)
 GOAL_TOLERANCE = 0.01
 HEADING_TOLERANCE = 0.02
 DURATION = 45.0
+TRANSFER_TIME = 0.5  # s: the fading of the bumpless transfers (2.82)
+FINAL_HEADING = 0.1  # rad: the target posture is turned against the last straight (docking)
 
 
 def nominal_odometry() -> OdometryParameters:
@@ -76,11 +86,17 @@ def mission_plan() -> Plan:
     limits = wheel_velocity_polytope(nominal_odometry().wheel_base, -WHEEL_LIMIT, WHEEL_LIMIT,
                                      angular_max=ANGULAR_LIMIT)
     criteria = TaskCriteria(0.2, 0.1, 0.3, goal_tolerance=GOAL_TOLERANCE)
-    return TrajectoryGenerator(criteria, limits).plan(WAYPOINTS, final_heading=0.0)
+    return TrajectoryGenerator(criteria, limits).plan(WAYPOINTS, final_heading=FINAL_HEADING)
 
 
-def fly(seed: int = 1) -> dict[str, Any]:
-    """Run the mission once (camera noise from ``seed``) and return its pieces."""
+def fly(seed: int = 1, transfer_time: float | None = TRANSFER_TIME,
+        path_speed_law: str = "second_order",
+        rate_change: RateChange = CAMERA_RATE) -> dict[str, Any]:
+    """Run the mission once (camera noise from ``seed``) and return its pieces.
+
+    ``transfer_time=None`` is the twin without the bumpless transfers (the posture controller's
+    first command applied as it is); ``path_speed_law="first_order"`` the former path speed
+    law (a revision at the camera rate cuts the speed in one sample)."""
     nominal = nominal_odometry()
     true = ERRORS.true_parameters(nominal)
     robot = RealisticRobot(RobotParameters().with_odometry(true), SAMPLE_TIME)
@@ -90,11 +106,10 @@ def fly(seed: int = 1) -> dict[str, Any]:
         plan, "path_based", motion="receding_horizon", wheel_base=nominal.wheel_base,
         sample_time=SAMPLE_TIME, goal_controller=posture, obstacles=[OBSTACLE],
         sensor_range=0.3, handover_distance=0.05, heading_tolerance=HEADING_TOLERANCE,
-        # the hand-over waits until the path reference is at rest, so the applied input is 0
-        # and the posture controller (latent, run on the applied input: trajectory/transfer.py)
-        # takes over with its own first command; transfer_time=0.5 would fade that command in
-        # (jump 0.0006 m/s instead of 0.049) at the cost of one more 4 s period (41.8 s)
-        transfer_time=None, rate_changes=[CAMERA_RATE])
+        # the posture controller runs latent on the applied input (trajectory/transfer.py) and
+        # takes over with the transfer state of (2.82): its first command is the applied one,
+        # the difference fades with transfer_time
+        transfer_time=transfer_time, rate_changes=[rate_change], path_speed_law=path_speed_law)
     fusion = AugmentedCalibrationFilter(nominal, 1.0, 0.0, robot.measurement_variance())
     controller = FusedExecutor(executor, fusion, camera_period=CAMERA_PERIOD)
     p = robot.parameters
@@ -123,8 +138,18 @@ def wheel_velocities(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     return commanded, true
 
 
-def measure(run: dict[str, Any]) -> dict[str, float | str]:
-    """The mission's numbers (``quantity -> value``)."""
+def handover_jump(run: dict[str, Any]) -> float:
+    """Largest wheel-speed change at the first sample under posture stabilization [m/s]."""
+    events = [str(e) for e in run["trajectory"].info["event"]]
+    if "goal" not in events:
+        return math.inf
+    commanded, _ = wheel_velocities(run)
+    k = events.index("goal") + 1
+    return float(np.abs(commanded[k] - commanded[k - 1]).max())
+
+
+def measure(run: dict[str, Any], twin: dict[str, Any] | None = None) -> dict[str, float | str]:
+    """The mission's numbers (``quantity -> value``); ``twin``: the run without the transfer."""
     traj, plan = run["trajectory"], run["plan"]
     events = [str(e) for e in traj.info["event"]]
     ours: dict[str, float | str] = {}
@@ -148,14 +173,15 @@ def measure(run: dict[str, Any]) -> dict[str, float | str]:
                  for u in commanded[moving])
     ours["commanded velocities inside the wheel and angular limits"] = "yes" if inside else "no"
     ours["largest true wheel speed [m/s]"] = float(np.abs(true_wheels).max())
-    if "goal" in events:
-        k = events.index("goal") + 1
-        jump = float(np.abs(commanded[k] - commanded[k - 1]).max())
-    else:
-        jump = math.inf
+    jump = handover_jump(run)
     ours["hand-over to posture stabilization: wheel-speed jump [m/s]"] = jump
     ours["hand-over to posture stabilization is bumpless (jump < 0.1 m/s)"] = (
         "yes" if jump < 0.1 else "no")
+    if twin is not None:
+        plain = handover_jump(twin)
+        ours["hand-over without the transfer (twin): wheel-speed jump [m/s]"] = plain
+        ours["the transfer removes the hand-over jump (jump < 0.1 x the twin's)"] = (
+            "yes" if jump < 0.1 * plain else "no")
     if "rate" in events and "goal" in events:
         start, stop = events.index("rate"), events.index("goal")
         rate_jump = float(np.abs(np.diff(commanded[start - 1:stop + 1], axis=0)).max())
@@ -199,9 +225,11 @@ def run(quick: bool = False) -> StudyResult:
     """Fly the mission (quick: one camera-noise seed; full: five, the first one reported)."""
     seeds = (1,) if quick else (1, 2, 3, 4, 5)
     runs = [fly(seed) for seed in seeds]
-    numbers = [measure(r) for r in runs]
+    twin = fly(seeds[0], transfer_time=None)
+    numbers = [measure(r, twin if i == 0 else None) for i, r in enumerate(runs)]
     ours = numbers[0]
-    rows = [{"seed": seed, **{k: v for k, v in n.items() if not isinstance(v, str)}}
+    rows = [{"seed": seed, **{k: v for k, v in n.items() if not isinstance(v, str)
+                              and "twin" not in k}}
             for seed, n in zip(seeds, numbers, strict=True)]
     table = pd.DataFrame(rows).set_index("seed")
     notes = []

@@ -72,6 +72,7 @@ from typing import Any
 
 import numpy as np
 
+from constrained_control.awbt.bumpless import FadingTransfer
 from constrained_control.core.controller import Controller
 from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
 from constrained_control.core.polytope import Polytope
@@ -85,6 +86,9 @@ from constrained_control.trajectory.transfer import GoalPostureController, goal_
 
 EXECUTION_MODES = ("time", "path_velocity", "path_based")
 """The ways of advancing the path parameter (see the module docstring)."""
+
+PATH_SPEED_LAWS = ("second_order", "first_order")
+"""How the closed-loop executions revise the path speed ``sdot`` (see the module docstring)."""
 
 MOTION_CONTROLLERS = ("tracking", "receding_horizon")
 """The motion controllers below the execution: reference-point tracking
@@ -212,6 +216,15 @@ class ExecutorState:
     target_speed : float
         Path speed set at the last revision [m/s]; between revisions ``sdot`` accelerates
         toward it at the plan's acceleration (physical time, whatever the update period).
+        First-order law only.
+    acceleration : float
+        Path acceleration ``sddot`` held since the last revision [m/s^2] (second-order law).
+    transfer : numpy.ndarray or None
+        Fading wheel-command transfer state ``d`` after a re-planning
+        (:class:`~constrained_control.awbt.bumpless.FadingTransfer`, (2.82)); None without.
+    reference_offset : float
+        Path-based execution: the fading transfer state of the reference over the robot's
+        projection after a revision (the reference is re-measured at the revision period) [m].
     """
 
     plan: Plan
@@ -230,6 +243,9 @@ class ExecutorState:
     goal: Any
     motion: Any = None
     target_speed: float = 0.0
+    acceleration: float = 0.0
+    transfer: Any = None
+    reference_offset: float = 0.0
 
 
 class TrajectoryExecutor(Controller):
@@ -301,8 +317,8 @@ class TrajectoryExecutor(Controller):
     >>> ex.output(s, [0.0], [0.0, 0.0, 0.0])           # at rest on the start: wheels at rest
     array([0., 0.])
     >>> s = ex.update(s, [0.0], [0.0, 0.0, 0.0], [0.0, 0.0])
-    >>> round(s.speed, 4), round(s.position, 5)  # sdot = v_n(0) (the creep speed), s = dt sdot
-    (0.01, 0.0004)
+    >>> round(s.speed, 4), round(s.position, 5)  # sdot = v_n(0) (the creep), s = dt sdot / 2
+    (0.01, 0.0002)
     """
 
     input_size = 2
@@ -332,11 +348,16 @@ class TrajectoryExecutor(Controller):
         handover_distance: float = 0.05,
         heading_tolerance: float = 0.05,
         projection_window: float = 0.5,
+        path_speed_law: str = "second_order",
     ) -> None:
         if not isinstance(plan, Plan):
             raise ArgumentTypeError("plan", "a Plan", plan)
         if execution not in EXECUTION_MODES:
             raise InvalidArgumentError("execution", f"one of {EXECUTION_MODES}", execution)
+        if path_speed_law not in PATH_SPEED_LAWS:
+            raise InvalidArgumentError("path_speed_law", f"one of {PATH_SPEED_LAWS}",
+                                       path_speed_law)
+        self.path_speed_law = path_speed_law
         if replans and generator is None:
             raise InvalidArgumentError("generator", "a TrajectoryGenerator for Replan events")
         self.plan = plan
@@ -360,6 +381,9 @@ class TrajectoryExecutor(Controller):
         self.rate_changes = {self._sample_of(e.time): e for e in rate_changes}
         self.goal_controller = goal_controller
         self.transfer_time = transfer_time
+        self.fading = (None if transfer_time is None
+                       else FadingTransfer(self.sample_time, as_positive(transfer_time,
+                                                                         "transfer_time")))
         self._posture: dict[tuple[float, ...], GoalPostureController] = {}
         if goal_controller is not None:
             ratio = goal_controller.period / self.sample_time
@@ -490,6 +514,22 @@ class TrajectoryExecutor(Controller):
         return tracking_command(posture, ref[:3], float(ref[3]), float(ref[4]), self.gains)
 
     def _command(self, state: ExecutorState, posture: FloatArray) -> tuple[FloatArray, float]:
+        wheels, gamma = self._motion_command(state, posture)
+        if state.transfer is None or state.mode != "follow":
+            return wheels, gamma
+        # after a re-planning: u = u_new + d, d fading (FadingTransfer, (2.82)); at the switch
+        # the sum is the applied input, inside the limits; afterwards it is kept inside (4.45)
+        wheels = wheels + state.transfer
+        if self.scaling and self.polytope is not None:
+            body = body_from_wheels(wheels, self.wheel_base)
+            if np.any(body != 0.0):
+                with np.errstate(over="ignore"):
+                    scale = min(1.0, self.polytope.largest_scaling(body))
+                wheels, gamma = scale * wheels, gamma * scale
+        return wheels, gamma
+
+    def _motion_command(self, state: ExecutorState,
+                        posture: FloatArray) -> tuple[FloatArray, float]:
         if self.motion == "receding_horizon" and state.mode == "follow":
             # (4.42)-(4.45): u = gamma (v_des, v_des phi); the forward speed is then limited by
             # the execution's path speed, omega / v = phi unchanged (the same xy path)
@@ -531,17 +571,24 @@ class TrajectoryExecutor(Controller):
         projection = plan.path.project(posture, state.projection, self.projection_window)
 
         # -- events ---------------------------------------------------------------------------
+        transfer = (None if state.transfer is None or self.fading is None
+                    else self.fading.fade(state.transfer))
+        acceleration, offset = state.acceleration, state.reference_offset
         if k1 in self.rate_changes:
             period, event = int(self.rate_changes[k1].period), "rate"
         if k1 in self.replans and mode in ("follow", "pause", "avoid") and self.generator:
             e = self.replans[k1]
             plan = self.generator.replan(plan, position, speed, e.waypoints, e.final_heading)
-            position, elapsed, event = 0.0, 0.0, "replan"
-            projection = plan.path.project(posture, 0.0, self.projection_window)
-            motion = self._motion_start(plan, posture)
+            switched = self._switched(state, plan, posture, speed, projection, motion)
+            position, projection, motion = (switched.position, switched.projection,
+                                            switched.motion)
+            elapsed, event = 0.0, "replan"
             goal = self._goal_start(plan, [0.0], posture)
-            if self.execution == "path_based":
-                position = projection
+            transfer = None
+            if mode == "follow" and self.fading is not None:
+                # bumpless transfer old -> new trajectory (3.3.1) by initial conditions (2.82):
+                # the new plan's command plus d equals the applied (old path's) input now
+                transfer = self.fading.start(applied, self._command(switched, posture)[0])
         if mode in ("follow", "pause", "avoid"):
             blocked = any(o.blocks(posture, t, self.sensor_range) for o in self.obstacles)
             if mode == "follow" and blocked:
@@ -549,6 +596,8 @@ class TrajectoryExecutor(Controller):
                 speed = target_speed = 0.0
             elif mode in ("pause", "avoid") and not blocked:
                 mode, event = "follow", "resume"
+                if self.path_speed_law == "second_order":
+                    target_speed = math.inf  # no saturation cap yet: restart at a per second
                 if self.execution != "time":  # continue at the robot's progress, same plan
                     position = max(position, projection)
         if (mode == "follow" and position >= plan.path.length - 1e-3
@@ -559,6 +608,8 @@ class TrajectoryExecutor(Controller):
                 mode, event = "accomplished", "accomplished"
             speed = target_speed = 0.0
 
+        if mode != "follow":
+            transfer = None
         # -- the path parameter -------------------------------------------------------------
         # The reference is propagated at the controller rate; the execution revises the path
         # speed at its own update period, from the lowest saturation ratio since the last
@@ -571,6 +622,11 @@ class TrajectoryExecutor(Controller):
                 # the table runs on whatever the robot does (Fig 3.3)
                 position = plan.nominal_position(elapsed)
                 speed = plan.profile.speed(position) if mode == "follow" else 0.0
+        elif mode == "follow" and self.path_speed_law == "second_order":
+            position, offset = self._path_based(position, offset, projection, since >= period,
+                                                period)
+            position, speed, acceleration, target_speed = self._second_order(
+                plan, position, speed, target_speed, projection, lowest, since, period)
         elif mode == "follow":
             a = plan.profile.criteria.acceleration
             if since >= period:
@@ -579,10 +635,8 @@ class TrajectoryExecutor(Controller):
                     position = projection  # Tarn et al.: the robot's progress
                     limit = plan.profile.speed(position)
                 else:
-                    lead = position - projection  # measurement feedback of Fig 3.2
-                    half = 0.5 * self.maximum_lead
-                    phi = min(1.0, max(0.0, (self.maximum_lead - lead) / half))
-                    limit = plan.profile.speed(position) * phi
+                    limit = plan.profile.speed(position) * self._lead_factor(position,
+                                                                             projection)
                 # saturation feedback of Fig 3.2: slow down while saturated, else accelerate
                 candidate = speed + a * interval if lowest >= 1.0 - 1e-9 else lowest * speed
                 target_speed = max(0.0, min(limit, candidate))
@@ -594,6 +648,8 @@ class TrajectoryExecutor(Controller):
             position = min(plan.path.length, position + dt * speed)
         elif mode == "avoid":
             position = max(position, projection)
+        if mode != "follow" or event == "replan":
+            acceleration, offset = (0.0 if mode != "follow" else acceleration), 0.0
         if since >= period:
             since, lowest = 0, 1.0
         return ExecutorState(
@@ -601,7 +657,77 @@ class TrajectoryExecutor(Controller):
             elapsed=elapsed, period=period, since_update=since, projection=projection,
             saturation=float(sigma), lowest_saturation=float(lowest), event=event,
             posture_start=posture_start, goal=goal, motion=motion,
-            target_speed=float(target_speed))
+            target_speed=float(target_speed), acceleration=float(acceleration),
+            transfer=transfer, reference_offset=float(offset))
+
+    def _path_based(self, position: float, offset: float, projection: float,
+                    revision: bool, period: int) -> tuple[float, float]:
+        """Tarn et al.'s reference at the robot's progress, second-order law (``(s, d)``).
+
+        Between revisions the reference is propagated with ``sdot`` but never left behind the
+        robot's projection (the trajectory waits for the robot, it never holds it back: a
+        reference behind would brake the robot through the along-track feedback). At a
+        revision it is re-measured: the new reference is the projection, and the difference is
+        handed over by the fading transfer state of (2.82) (``d = s_old - projection``, fading
+        with ``transfer_time``) instead of a jump; without a transfer time, or at a revision
+        every sample (encoder rate: the difference is one sample of motion), it snaps.
+        """
+        if self.execution != "path_based":
+            return position, 0.0
+        if revision:
+            if self.fading is None or period == 1:
+                return projection, 0.0
+            offset = float(self.fading.start([position], [projection])[0])  # (2.82)
+        else:
+            faded = float(self.fading.fade(offset)) if self.fading is not None else 0.0
+            position, offset = position - (offset - faded), faded
+        if projection >= position:
+            return projection, 0.0
+        return position, offset
+
+    def _lead_factor(self, position: float, projection: float) -> float:
+        """``phi``: the measurement feedback of Fig 3.2 on the lead over the robot."""
+        lead = position - projection
+        half = 0.5 * self.maximum_lead
+        return min(1.0, max(0.0, (self.maximum_lead - lead) / half))
+
+    def _second_order(self, plan: Plan, position: float, speed: float, cap: float,
+                      projection: float, lowest: float, since: int,
+                      period: int) -> tuple[float, float, float, float]:
+        """One sample of the second-order path velocity controller (Dahl and Nielsen 1990).
+
+        ``sddot = w`` with ``w = sat_[-a, a](a_n(s) + (v_goal - sdot) / T)``, ``v_goal =
+        min(v_n(s) phi, cap)``; ``(s, sdot)`` integrated exactly over the sample (constant
+        ``w``). The cap (saturation feedback) and, path-based, the snap of ``s`` to the robot's
+        projection are revised every ``period`` samples. Returns ``(s, sdot, w, cap)``.
+        """
+        dt = self.sample_time
+        profile = plan.profile
+        a = profile.criteria.acceleration
+        if since >= period:
+            # saturation feedback of Fig 3.2: while saturated, the speed the actuators gave
+            cap = lowest * speed if lowest < 1.0 - 1e-9 else math.inf
+        nominal = profile.speed(position)
+        if self.execution == "path_velocity":
+            nominal *= self._lead_factor(position, projection)  # measurement feedback
+        goal = min(nominal, cap)
+        # nominal path acceleration d/ds (v_n^2 / 2) plus a deadbeat speed loop, within the
+        # plan's acceleration: sdot never changes by more than a T in a sample
+        w = min(max(profile.acceleration(position) + (goal - speed) / dt, -a), a)
+        new_speed = max(0.0, speed + dt * w)
+        new_position = position + 0.5 * dt * (speed + new_speed)  # exact for constant w
+        # never faster than the plan at the new position: v_n is continuous in s and falls by
+        # at most a T per sample along any motion with sdot <= v_n, so the cap does not bump
+        new_speed = min(new_speed, profile.speed(new_position))
+        return min(plan.path.length, new_position), new_speed, w, cap
+
+    def _switched(self, state: ExecutorState, plan: Plan, posture: FloatArray, speed: float,
+                  projection: float, motion: Any) -> ExecutorState:
+        """The executor's state on a new ``plan`` at the switch (before the transfer state)."""
+        projection = plan.path.project(posture, 0.0, self.projection_window)
+        position = projection if self.execution == "path_based" else 0.0
+        return replace(state, plan=plan, position=position, speed=speed, projection=projection,
+                       motion=self._motion_start(plan, posture), transfer=None, mode="follow")
 
     def with_plan(self, state: ExecutorState, plan: Plan) -> ExecutorState:
         """Hand the executor a new plan from outside (the planner interrupting it), keeping the

@@ -264,6 +264,38 @@ class VelocityProfile:
             v = min(v, math.sqrt(c.corner_speed**2 + 2.0 * a * abs(s - corner)))
         return max(v, min(c.creep_speed, math.sqrt(2.0 * a * (self.length - s))))
 
+    def acceleration(self, s: float) -> float:
+        """Nominal path acceleration ``d/dt v_n = v_n'(s) v_n(s) = d/ds (v_n^2 / 2)`` [m/s^2].
+
+        Every piece of the profile has ``v^2`` linear in ``s``, so this is ``+a`` (speeding
+        up), ``-a`` (braking for a corner or the end) or 0 (cruise, creep), the piece active at
+        ``s`` (the one that gives ``v_n(s)``; at a kink the one taken for larger ``s``).
+
+        Examples
+        --------
+        >>> profile = VelocityProfile(1.0, [], TaskCriteria(0.2, 0.0, 0.1))
+        >>> profile.acceleration(0.1), profile.acceleration(0.5), profile.acceleration(0.95)
+        (0.1, 0.0, -0.1)
+        """
+        s = float(s)
+        if s >= self.length:
+            return 0.0
+        c = self.criteria
+        a = c.acceleration
+        pieces = [(c.cruise_speed, 0.0),
+                  (math.sqrt(self.start_speed**2 + 2.0 * a * max(s, 0.0)), a),
+                  (math.sqrt(2.0 * a * (self.length - s)), -a)]
+        for corner in self.corner_positions:
+            pieces.append((math.sqrt(c.corner_speed**2 + 2.0 * a * abs(s - corner)),
+                           a if s >= corner else -a))
+        # the smallest speed wins; among equal ones (a kink) the smallest acceleration, which
+        # is the piece that is active just after s
+        speed, value = min(pieces, key=lambda p: (p[0], p[1]))
+        creep = min(c.creep_speed, math.sqrt(2.0 * a * (self.length - s)))
+        if creep > speed:
+            return 0.0 if creep == c.creep_speed else -a
+        return value
+
     def speeds(self, positions: Any) -> FloatArray:
         """``v_n`` at several arc lengths."""
         return np.array([self.speed(s) for s in np.asarray(positions, dtype=float).ravel()])
