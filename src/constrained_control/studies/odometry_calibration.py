@@ -23,17 +23,44 @@ Reconstructions (DETAILS.md 5.2-5.3; the thesis lost these):
   limits the factor to about 15.
 * Fig 4.2: the realization has both gains 2 % too large (``epsilon_a(0) = 2 %``, a straight
   true path) and the nominal wheel base; the Monte Carlo runs draw all three errors.
-* Step 2 runs on the step-1 corrected gains of the same realization (the pipeline), so the
-  residual average-gain error of step 1 is what limits step 2. Fig 4.5 instead assumes the exact
-  average (``gamma_a = 1``, as the thesis's derivation does) and noiseless fixes.
+* Step 2 runs on the step-1 corrected gains of the same realization (the pipeline; the thesis:
+  "step two determines the wheel base and the left (or right) encoder gain during which the
+  average value is maintained"). Fig 4.5 instead assumes the exact average (``gamma_a = 1``,
+  as the thesis's derivation does) and noiseless fixes.
 * Square: straights at 0.2 m/s, 90 degree spot turns at 1 rad/s, open-loop commands.
 * Camera: Gaussian noise 1 mm on x, y and 3 mrad on the heading (two LEDs about 0.47 m
   apart), quantized to 1 mm and 1 mrad. This is the one level tuned to the thesis: of the
   levels 0.5, 0.75, 1 and 2 mm it is the one whose step-1 factor is nearest 54 (DETAILS guessed
-  1-5 mm); the factors scale roughly as 1 / noise (sensitivity table of the full run).
+  1-5 mm); the factors scale roughly as 1 / noise (sensitivity table of the full run, which
+  also varies the number of start fixes for ``y0`` and the fix interval).
   Filter ``R`` = noise plus quantization variance;
   encoder increment variance 1/12 pulse^2; initial factor standard deviation 2 %/sqrt(3).
-* Improvement factor = ``S(0) / S(M)`` (4.23): mean initial over mean final absolute error.
+
+Improvement factors ("in average the correction factors have improved with a factor of 75 and
+81"): ``S(uncalibrated) / S(M)`` with ``S = E|epsilon|`` (4.23) over the runs, i.e. the mean
+absolute error of the *nominal* (uncalibrated) parameter, the caption's "up to 2 percent
+initial error on the physical parameters", over the mean absolute final error. For
+``gamma_a`` and ``gamma_b`` this is the filter's own ``S(0) / S(M)``; for ``gamma_r`` it differs
+from step 2's start, because step 1 has already moved ``k_r`` with the average. Why this
+reading (the study's table shows both):
+
+* Step 2 keeps the average gain, so it inherits the step-1 residual: the straights fit
+  ``k_r - k_l`` and the spot turns ``k_a / b``, hence ``epsilon_r(M) ~ epsilon_b(M) ~
+  epsilon_a(M)`` run by run (correlation 0.99 and 0.93 over the 100 runs). With the exact
+  average instead, the step-2 factors are noise limited and far higher (20 runs: about 400-670
+  for ``gamma_r`` and 270 for ``gamma_b`` at this camera noise, and ``gamma_r > gamma_b``, the
+  opposite order to the thesis's 75 < 81), so the thesis's numbers are those of the pipeline.
+* In the pipeline the factors are ratios of initial errors over one common final error: with
+  errors up to 2 % on ``k_r``, ``k_l``, ``b``, ``S(uncalibrated)`` is 1 % for ``k_r`` and ``b``
+  and 2/3 % for the average, so ``gamma_r ~ gamma_b ~ 1.5 gamma_a``: the thesis's 81 is
+  exactly 1.5 x 54, and its 75 is close. Counted from step 2's start, ``S_r(0)`` is the error
+  of ``(k_r - k_l) / 2``, also 2/3 %, which makes the factor about ``gamma_a`` (ours 40 against
+  the thesis's 75): with these error draws the thesis is unlikely to have counted that way.
+
+The Fig 4.2 check compares the median of 20 single realizations from 2 % with the thesis's one
+realization (0.004 %); the final error is noise limited and independent of the start, so that
+median is about 0.85 ``S_a(M)`` and the thesis's own factor 54 implies about 0.010 %. It
+fails; see the note of the run.
 
 Examples
 --------
@@ -421,14 +448,21 @@ def _verdict_rank(value: float) -> str:
     return "rank deficient" if math.isinf(value) else "finite"
 
 
-def run(quick: bool = False) -> StudyResult:
+def run(quick: bool = False, processes: int | None = None) -> StudyResult:
     """Reproduce Figs 4.2-4.6 and Table 4.1 of the odometry auto-calibration.
 
     Parameters
     ----------
     quick : bool
-        20 Monte Carlo runs instead of the thesis's 100, no noise-sensitivity table.
+        20 Monte Carlo runs instead of the thesis's 100, no sensitivity table.
+    processes : int, optional
+        Worker processes of the Monte Carlo runs; by default 2 (1 inside a daemon process,
+        which may not start children). The numbers do not depend on it.
     """
+    if processes is None:
+        import multiprocessing
+
+        processes = 1 if multiprocessing.current_process().daemon else 2
     runs = 20 if quick else 100
     ours: dict[str, float | str] = {}
     notes: list[str] = [f"Monte Carlo runs: {runs} (thesis: 100)."]
@@ -442,15 +476,24 @@ def run(quick: bool = False) -> StudyResult:
                           ["epsilon_a"][-1]) for i in range(10 if quick else 20)]
     ours["Fig 4.2 final |epsilon_a| from 2 %, median realization [%]"] = float(
         np.median(finals42))
+
+    # -- Figs 4.3 and 4.6, one-step baseline: Monte Carlo --------------------------------------
+    mc = monte_carlo(runs, processes=processes)
+    ours["Fig 4.3 improvement of gamma_a, S(0)/S(M)"] = improvement(mc["epsilon_a"])
+    final_a = 100 * np.abs(mc["epsilon_a"][:, -1])
     notes.append(
         f"Fig 4.2: the plotted realization ends at {100 * abs(fig42['epsilon_a'][-1]):.4f} %; "
         f"over {len(finals42)} realizations from 2 % the final error ranges "
-        f"{min(finals42):.4f}-{max(finals42):.4f} % (camera-noise limited)."
+        f"{min(finals42):.4f}-{max(finals42):.4f} % (median {np.median(finals42):.4f} %). The "
+        "final error is camera-noise limited and does not depend on the initial error: the "
+        f"Monte Carlo runs end at S_a(M) = {np.mean(final_a):.4f} % (median "
+        f"{np.median(final_a):.4f} %), and {np.mean(final_a <= 0.004):.0%} of them at or below "
+        "the thesis's 0.004 %. The thesis's own factor 54 on S_a(0) = 2/3 % (errors up to 2 % "
+        "on k_r and k_l) means S_a(M) = 0.0123 %, whose median single realization is about "
+        "0.85 x 0.0123 = 0.010 % for a Gaussian final error: its plotted 0.004 % is a lucky "
+        "draw (about 1 in 5), so with any camera noise that reproduces the factor 54 this check "
+        "fails; it is kept as the thesis states it."
     )
-
-    # -- Figs 4.3 and 4.6, one-step baseline: Monte Carlo --------------------------------------
-    mc = monte_carlo(runs)
-    ours["Fig 4.3 improvement of gamma_a, S(0)/S(M)"] = improvement(mc["epsilon_a"])
     uncalibrated = mc["uncalibrated"]  # (4.22) of the nominal parameters, before step 1
     ours["Fig 4.6 improvement of gamma_r, S(uncalibrated)/S(M)"] = improvement(
         mc["two_r"], uncalibrated[:, 1])
@@ -525,9 +568,9 @@ def run(quick: bool = False) -> StudyResult:
         "so epsilon_r(M) ~ epsilon_b(M) ~ epsilon_a(M) and S_r(M) ~ S_b(M) ~ S_a(M). The "
         "factors are then ratios of initial errors: S(uncalibrated) is 1 % for k_r and b "
         "(U(-2 %, 2 %)) and 2/3 % for the average, so gamma_r ~ gamma_b ~ 1.5 gamma_a "
-        "(thesis: 75, 81 = 1.5 x 54). The hand-over start S_r(0) = |(k_r - k_l)| / 2 error is "
-        "also 2/3 %, so S_r(0)/S_r(M) ~ gamma_a (column S(0)/S(M)); the thesis's 75 > 54 "
-        "shows its factor is counted from the uncalibrated k_r."
+        "(thesis: 75, 81 = 1.5 x 54). At the hand-over to step 2, k_r carries the error of "
+        "(k_r - k_l) / 2 (S_r(0) ~ 2/3 %), so S_r(0)/S_r(M) ~ gamma_a (column S(0)/S(M)); the "
+        "thesis's 75 > 54 indicates that its factor is counted from the uncalibrated k_r."
     )
     notes.append(
         f"Step 1, last 50 samples (4.24): mean |m| = {100 * m_a:.4f} %, mean sigma = "
@@ -537,8 +580,8 @@ def run(quick: bool = False) -> StudyResult:
                     "and from each filter's start", summary.round(5)),
               Table("Table 4.1 (reconstruction): observability condition numbers", table41)]
     if not quick:
-        tables.append(Table("Sensitivity of the factors to the guessed camera noise "
-                            "(20 runs per level)", sensitivity(runs=20)))
+        tables.append(Table("Sensitivity of the factors to the guessed settings (20 runs per "
+                            "variant, the same seeds)", sensitivity(runs=20, processes=processes)))
 
     result = StudyResult.from_reference(
         "odometry_calibration", ours, tables=tables,
@@ -548,27 +591,68 @@ def run(quick: bool = False) -> StudyResult:
     return result
 
 
-def sensitivity(runs: int = 20, scales: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0)) -> pd.DataFrame:
-    """Improvement factors when the camera noise and quantization are scaled by ``scales``."""
+def _camera(scale: float, setup: CalibrationSetup = SETUP) -> CalibrationSetup:
+    """``setup`` with the camera noise and quantization scaled by ``scale``."""
+    return replace(
+        setup,
+        camera_position_std=setup.camera_position_std * scale,
+        camera_heading_std=setup.camera_heading_std * scale,
+        camera_position_resolution=setup.camera_position_resolution * scale,
+        camera_heading_resolution=setup.camera_heading_resolution * scale,
+    )
+
+
+SENSITIVITY_VARIANTS: dict[str, CalibrationSetup] = {
+    "reconstruction (camera 1 mm / 3 mrad, 10 start fixes, 1 fix/s)": SETUP,
+    "camera noise x 0.5": _camera(0.5),
+    "camera noise x 2": _camera(2.0),
+    "y0 from 1 fix (instead of 10)": replace(SETUP, start_fixes=1),
+    "y0 from 50 fixes": replace(SETUP, start_fixes=50),
+    "fixes every 0.5 s (steps 1 and 2)": replace(SETUP, fix_period=0.5),
+}
+"""The guessed settings varied by :func:`sensitivity` (DETAILS 5.2-5.3 lost them)."""
+
+
+def sensitivity(
+    runs: int = 20,
+    variants: dict[str, CalibrationSetup] | None = None,
+    seed: int = 3000,
+    processes: int = 1,
+) -> pd.DataFrame:
+    """Improvement factors (4.23) for each variant of the guessed settings.
+
+    Parameters
+    ----------
+    runs : int
+        Monte Carlo runs per variant (the same seeds for every variant).
+    variants : dict, optional
+        ``label -> CalibrationSetup``; :data:`SENSITIVITY_VARIANTS` by default.
+    seed : int
+        Seed of the realizations.
+    processes : int
+        Worker processes of :func:`monte_carlo`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per variant: the factors of ``gamma_a``, ``gamma_r``, ``gamma_b`` counted from
+        the uncalibrated parameters (thesis 54, 75, 81), ``gamma_r`` counted from the step-2
+        start, the one-step filter's factors, and the median final step-1 error of the run.
+    """
     rows = []
-    for scale in scales:
-        setup = replace(
-            SETUP,
-            camera_position_std=SETUP.camera_position_std * scale,
-            camera_heading_std=SETUP.camera_heading_std * scale,
-            camera_position_resolution=SETUP.camera_position_resolution * scale,
-            camera_heading_resolution=SETUP.camera_heading_resolution * scale,
-        )
-        mc = monte_carlo(runs, seed=3000, setup=setup)
-        rows.append({"camera position std [mm]": 1e3 * setup.camera_position_std,
-                     "camera heading std [mrad]": 1e3 * setup.camera_heading_std,
+    for label, setup in (SENSITIVITY_VARIANTS if variants is None else variants).items():
+        mc = monte_carlo(runs, seed=seed, setup=setup, processes=processes)
+        start = mc["uncalibrated"]
+        rows.append({"variant": label,
                      "gamma_a (54)": improvement(mc["epsilon_a"]),
-                     "gamma_r (75)": improvement(mc["two_r"], mc["uncalibrated"][:, 1]),
-                     "gamma_b (81)": improvement(mc["two_b"], mc["uncalibrated"][:, 2]),
-                     "gamma_r from hand-over S_r(0)": improvement(mc["two_r"]),
-                     "gamma_r one-step": improvement(mc["one_r"], mc["uncalibrated"][:, 1]),
-                     "gamma_b one-step": improvement(mc["one_b"], mc["uncalibrated"][:, 2])})
-    return pd.DataFrame(rows).round(2)
+                     "gamma_r (75)": improvement(mc["two_r"], start[:, 1]),
+                     "gamma_b (81)": improvement(mc["two_b"], start[:, 2]),
+                     "gamma_r from step-2 start": improvement(mc["two_r"]),
+                     "gamma_r one-step": improvement(mc["one_r"], start[:, 1]),
+                     "gamma_b one-step": improvement(mc["one_b"], start[:, 2]),
+                     "median |epsilon_a(M)| [%]": 100 * float(
+                         np.median(np.abs(mc["epsilon_a"][:, -1])))})
+    return pd.DataFrame(rows).set_index("variant").round(4)
 
 
 def _figures(fig42: dict[str, Any], mc: dict[str, Any], fig45: dict[str, Any]) -> dict[str, Any]:
