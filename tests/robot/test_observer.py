@@ -123,3 +123,25 @@ def test_time_varying_gains_reproduce_the_thesis_with_noise_on_all_measurements(
     assert 14.0 < np.median(none_tv) < 42.0
     assert 4.5 < np.median(const_tv) < 13.5
     assert 1.1e-3 < max(peaks) < 2.1e-3
+
+
+def test_gains_may_be_evaluated_on_the_previous_measurement():
+    # (4.93) holds for any gain sequence; with gains_from_previous the gain K(k) is the law
+    # evaluated on y(k), known before y(k+1) arrives
+    law = time_varying_gains()
+    rng = np.random.default_rng(3)
+    e = rng.uniform(-1e-3, 1e-3, (31, 3))
+    z0 = np.array([0.02, -0.01, 0.05])
+    obs = PostureObserver(CTRL, law)
+    run = closed_loop(CTRL, z0, e, obs, np.zeros(3), gains_from_previous=True)
+    z, z_hat = run["state"], run["estimate"]
+    for k in range(30):
+        kappa = law(z[k] + e[k])
+        K = obs.gain_matrix(kappa, z_hat[k])
+        expected = (1 - kappa) * (z_hat[k] - z[k]) + K @ e[k + 1]
+        np.testing.assert_allclose(z_hat[k + 1] - z[k + 1], expected, atol=1e-15)
+    # the default evaluates the law on the measurement being incorporated, y(k+1)
+    y1 = z[1] + e[1]
+    step = obs.step(z_hat[0], z_hat[0], y1)
+    assert np.array_equal(step, obs.step(z_hat[0], z_hat[0], y1, gain_measurement=y1))
+    assert not np.allclose(step, z_hat[1])

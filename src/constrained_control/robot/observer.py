@@ -185,11 +185,18 @@ class PostureObserver:
             [[k[0], 0.0, 0.0], [0.0, k[1], -(1.0 - k[1]) * v[0]], [0.0, 0.0, k[2]]]
         )
 
-    def step(self, estimate: Any, u: Any, measurement: Any) -> FloatArray:
-        """``z_hat(k+1)`` from ``z_hat(k)``, the applied ``u(k)`` and ``y(k+1)`` (4.88)."""
+    def step(self, estimate: Any, u: Any, measurement: Any,
+             gain_measurement: Any = None) -> FloatArray:
+        """``z_hat(k+1)`` from ``z_hat(k)``, the applied ``u(k)`` and ``y(k+1)`` (4.88).
+
+        ``gain_measurement`` is the measurement the gain law sees; by default ``y(k+1)``
+        itself, or e.g. ``y(k)`` for gains ``K(k)`` fixed before ``y(k+1)`` arrives.
+        """
         y = as_vector(measurement, "measurement", 3)
+        seen = y if gain_measurement is None else as_vector(gain_measurement,
+                                                            "gain_measurement", 3)
         z_bar = self.predict(estimate, u)
-        K = self.gain_matrix(self.gains(y), u)
+        K = self.gain_matrix(self.gains(seen), u)
         return np.asarray(z_bar + K @ (y - z_bar))  # z_hat = z_bar + K (y - z_bar)
 
 
@@ -199,6 +206,7 @@ def closed_loop(
     noise: Any,
     observer: PostureObserver | None = None,
     initial_estimate: Any = None,
+    gains_from_previous: bool = False,
 ) -> dict[str, FloatArray]:
     """Run the sampled closed loop with or without the observer.
 
@@ -214,6 +222,9 @@ def closed_loop(
         None: the controller uses ``y(k)``; otherwise it uses ``z_hat(k)``.
     initial_estimate : array_like, shape (3,), optional
         ``z_hat(0)`` (default ``y(0)``).
+    gains_from_previous : bool
+        Evaluate the gain law on ``y(k)`` instead of ``y(k+1)`` (the gain ``K(k)`` of (4.93)
+        then depends only on what is known at ``kT``).
 
     Returns
     -------
@@ -235,5 +246,6 @@ def closed_loop(
         half[k] = controller.intersample(z[k], u, 0.5 * controller.period)[0]
         z[k + 1] = controller.sample_map(z[k], u)  # (4.75) with the controller input u(k)
         y = z[k + 1] + e[k + 1]
-        used[k + 1] = y if observer is None else observer.step(u, u, y)
+        seen = z[k] + e[k] if gains_from_previous else None  # y(k) or y(k+1)
+        used[k + 1] = y if observer is None else observer.step(u, u, y, seen)
     return {"state": z, "estimate": used, "error": used - z, "x1_half": half}

@@ -182,43 +182,47 @@ def filtering(seeds: int, steady: tuple[int, int] = (1000, 1100),
     return {"rows": pd.DataFrame(rows), "transient": transient}
 
 
-# (label, gain law, noise components, noise bound): one guessed quantity changed at a time
-SENSITIVITY: tuple[tuple[str, Any, tuple[int, ...], float], ...] = (
-    ("as printed, noise on y1-y3, 1 mm (the study)", time_varying_gains(), FILTER_NOISE, 1e-3),
-    ("as printed, noise on y2 only", time_varying_gains(), (1,), 1e-3),
-    ("as printed, noise on y1, y2", time_varying_gains(), (0, 1), 1e-3),
-    ("as printed, noise 0.5 mm", time_varying_gains(), FILTER_NOISE, 0.5e-3),
-    ("as printed, noise 2 mm", time_varying_gains(), FILTER_NOISE, 2e-3),
-    ("as printed, a_j = 9", time_varying_gains(weights=9.0), FILTER_NOISE, 1e-3),
-    ("as printed, a_j = 36", time_varying_gains(weights=36.0), FILTER_NOISE, 1e-3),
-    ("as printed, kappa0 = 0.5", time_varying_gains(kappa0=0.5), FILTER_NOISE, 1e-3),
+# (label, gain law, noise components, noise bound, gains on y(k) instead of y(k+1)):
+# one guessed quantity changed at a time
+SENSITIVITY: tuple[tuple[str, Any, tuple[int, ...], float, bool], ...] = (
+    ("as printed, noise on y1-y3, 1 mm (the study)", time_varying_gains(), FILTER_NOISE, 1e-3,
+     False),
+    ("as printed, noise on y2 only", time_varying_gains(), (1,), 1e-3, False),
+    ("as printed, noise on y1, y2", time_varying_gains(), (0, 1), 1e-3, False),
+    ("as printed, noise 0.5 mm", time_varying_gains(), FILTER_NOISE, 0.5e-3, False),
+    ("as printed, noise 2 mm", time_varying_gains(), FILTER_NOISE, 2e-3, False),
+    ("as printed, a_j = 9", time_varying_gains(weights=9.0), FILTER_NOISE, 1e-3, False),
+    ("as printed, a_j = 36", time_varying_gains(weights=36.0), FILTER_NOISE, 1e-3, False),
+    ("as printed, gains from y(k)", time_varying_gains(), FILTER_NOISE, 1e-3, True),
+    ("as printed, kappa0 = 0.5", time_varying_gains(kappa0=0.5), FILTER_NOISE, 1e-3, False),
     ("DETAILS reconstruction, noise on y1-y3", time_varying_gains(form="reconstruction"),
-     FILTER_NOISE, 1e-3),
+     FILTER_NOISE, 1e-3, False),
     ("DETAILS reconstruction, noise on y2 only", time_varying_gains(form="reconstruction"),
-     (1,), 1e-3),
+     (1,), 1e-3, False),
     ("DETAILS form, ||y|| = 9 |y|_2, noise on y2 only",
-     time_varying_gains(weights=81.0, form="reconstruction"), (1,), 1e-3),
+     time_varying_gains(weights=81.0, form="reconstruction"), (1,), 1e-3, False),
 )
 
 
 def sensitivity(seeds: int, steady: tuple[int, int] = (1000, 1100)) -> pd.DataFrame:
     """Factors and ``x1`` peaks when one guessed quantity of Fig 4.22 changes.
 
-    Each row changes the gain law (form, ``a_j``, ``kappa0``) or the noise (components,
-    bound) of the study's setting; medians and ranges over ``seeds`` seeded realizations,
-    peaks the largest over all of them.
+    Each row changes the gain law (form, ``a_j``, ``kappa0``, evaluated on ``y(k)`` instead
+    of ``y(k+1)``) or the noise (components, bound) of the study's setting; medians and
+    ranges over ``seeds`` seeded realizations, peaks the largest over all of them.
     """
     start, stop = steady
     window = slice(start, stop)
     frames: dict[str, list[dict[str, Any]]] = {label: [] for label, *_ in SENSITIVITY}
     for seed in range(seeds):
-        for noise in dict.fromkeys((components, bound) for _, _, components, bound in SENSITIVITY):
+        for noise in dict.fromkeys((components, bound) for _, _, components, bound, _ in
+                                   SENSITIVITY):
             e = filter_noise(np.random.default_rng([4022, seed]), stop + 1, *noise)
             base = _window_rows(_runs(e, {}), window, seed=seed)  # none and constant, shared
-            for label, law, components, bound in SENSITIVITY:
+            for label, law, components, bound, previous in SENSITIVITY:
                 if (components, bound) == noise:
                     tv = closed_loop(CONTROLLER, np.zeros(3), e, PostureObserver(CONTROLLER, law),
-                                     np.zeros(3))
+                                     np.zeros(3), gains_from_previous=previous)
                     frames[label] += base + _window_rows({"tv": tv}, window, seed=seed)
     rows = []
     for label, frame in frames.items():
