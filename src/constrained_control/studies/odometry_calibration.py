@@ -576,8 +576,17 @@ def run(quick: bool = False, processes: int | None = None) -> StudyResult:
         f"Step 1, last 50 samples (4.24): mean |m| = {100 * m_a:.4f} %, mean sigma = "
         f"{100 * s_a:.5f} % (the thesis's values were lost)."
     )
+    convergence = pd.DataFrame(
+        {f"S at {seconds:g} s [%]": {
+            name: 100 * float(np.mean(np.abs(mc[key][:, min(round(seconds / SETUP.sample_time),
+                                                            mc[key].shape[1] - 1)])))
+            for name, key in (("S_r two-step", "two_r"), ("S_r one-step", "one_r"),
+                              ("S_b two-step", "two_b"), ("S_b one-step", "one_b"))}
+         for seconds in (5.0, 10.0, 25.0, float(mc["step2_time"][-1]))})
     tables = [Table("Monte Carlo improvement factors (4.23): from the uncalibrated parameters "
                     "and from each filter's start", summary.round(5)),
+              Table("Convergence around the square: two-step against one-step (Larsen 1998)",
+                    convergence.round(5)),
               Table("Table 4.1 (reconstruction): observability condition numbers", table41)]
     if not quick:
         tables.append(Table("Sensitivity of the factors to the guessed settings (20 runs per "
@@ -705,6 +714,9 @@ def _figures(fig42: dict[str, Any], mc: dict[str, Any], fig45: dict[str, Any]) -
         axes[0].plot(t2, 100 * np.mean(np.abs(mc[key]), axis=0), label=label)
     for key, label in (("two_b", "two-step"), ("one_b", "one-step (Larsen 1998)")):
         axes[1].plot(t2, 100 * np.mean(np.abs(mc[key]), axis=0), label=label)
+    for ax, column in ((axes[0], 1), (axes[1], 2)):  # the start the factors are counted from
+        ax.axhline(100 * np.mean(np.abs(mc["uncalibrated"][:, column])), color="gray", ls="--",
+                   lw=0.8, label="uncalibrated")
     axes[0].set(ylabel="S_r(k) [%]", title="Fig 4.6: Monte Carlo averages", yscale="log")
     axes[1].set(xlabel="Time [s]", ylabel="S_b(k) [%]", yscale="log")
     axes[0].legend()
