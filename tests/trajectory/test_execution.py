@@ -9,6 +9,7 @@ hand-over to posture stabilization are bumpless within stated jumps.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -270,3 +271,110 @@ def test_validation():
         TrajectoryExecutor(plan, goal_controller=MorinSamsonController(0.1, 0.25, 1.01))
     with pytest.raises(InvalidArgumentError, match="clears"):
         Obstacle([0, 0], 0.1, appears=2.0, clears=1.0)
+
+
+# -- the second-order path velocity controller, re-planning and rate changes on awbt/bumpless --
+
+
+def test_second_order_pvc_follows_the_nominal_time_law_without_saturation():
+    """Analytic: every piece of the profile has v_n^2 linear in s (constant acceleration), and
+    the second-order law sddot = a_n(s) + (v_n(s) - sdot)/T, integrated exactly over a sample,
+    stays on it: sdot = v_n(s) to rounding except at the samples that cross a kink (within
+    a T there). So s(t) = s_n(t - delta): the time law of the plan, delayed by the constant
+    delta < T picked up starting from rest (s_n starts at the creep speed)."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
+    traj = run(TrajectoryExecutor(plan, "path_velocity", sample_time=T), 20.0)
+    e = events(traj)
+    end = e["accomplished"]
+    s = np.asarray(traj.info["position"])[:end]
+    speed = np.asarray(traj.info["speed"])[:end]
+    assert np.min(traj.info["saturation"]) == 1.0  # nothing saturates
+    off = np.abs(speed - plan.profile.speeds(s))
+    # exact at 96 % of the samples (measured 0.959); the others: the start from rest, kinks
+    assert np.mean(off < 1e-12) > 0.95 and off.max() <= 0.3 * T + 1e-12
+    assert np.abs(np.diff(speed)).max() <= 0.3 * T + 1e-12  # sddot within the plan's a
+    t = traj.t[:end] + T  # info is recorded after the update: the state of the next sample
+    k = int(np.searchsorted(t, 5.0))  # at cruise
+    delta = (plan.nominal_position(t[k]) - s[k]) / 0.2
+    assert 0.0 <= delta < T
+    shifted = np.array([plan.nominal_position(max(ti - delta, 0.0)) for ti in t])
+    assert np.abs(s - shifted).max() < 1e-3  # (the schedule s_n is tabulated on a 1 mm grid)
+
+
+def test_second_order_pvc_lead_bounded_and_path_speed_rate_limited_under_saturation():
+    """The plan asks 0.3 m/s, the wheels give 0.25 m/s: the path parameter leads the robot's
+    projection by less than maximum_lead (the reference cannot wind up) and the path speed
+    changes by at most a T per sample, while the first-order law cuts it in one sample."""
+    plan = fast_plan()
+    traj = run(TrajectoryExecutor(plan, "path_velocity", maximum_lead=0.1, sample_time=T), 45.0)
+    assert np.min(traj.info["saturation"]) < 0.9
+    assert np.asarray(traj.info["lead"]).max() <= 0.1 + 0.3 * T
+    end = events(traj)["accomplished"]
+    speed = np.asarray(traj.info["speed"])[:end]
+    assert np.abs(np.diff(speed)).max() <= 0.3 * T + 1e-12
+    old = run(TrajectoryExecutor(plan, "path_velocity", maximum_lead=0.1, sample_time=T,
+                                 path_speed_law="first_order"), 45.0)
+    end = events(old)["accomplished"]
+    assert np.abs(np.diff(np.asarray(old.info["speed"])[:end])).max() > 2 * 0.3 * T
+
+
+def test_replanning_goes_through_the_fading_transfer():
+    """Re-planning (old trajectory to new, no stop) by (2.82): the transfer state set at the
+    switch is d = u_A - u_new, so the new plan's command (computed here by an independent
+    executor on the new plan, at the same posture and path speed) plus d is the applied, old
+    path's command to 1e-12; afterwards d fades by exp(-T/0.5) per sample. The motion
+    controller is the receding-horizon follower, whose chain starts afresh on the new path."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
+    replans = [Replan(5.0, [[2.0, 1.0], [2.0, 2.0]])]
+    ex = TrajectoryExecutor(plan, "path_velocity", generator=gen, sample_time=T,
+                            motion="receding_horizon", replans=replans)
+    traj = run(ex, 6.0)
+    k = events(traj)["replan"]  # the update of sample k switched
+    state = ex.initial_state([0.0], traj.x[0])
+    for j in range(k + 1):  # replay the recorded loop (noise-free kinematic plant: y = x)
+        before = state
+        state = ex.update(state, [0.0], traj.x[j], traj.u_applied[j])
+    assert state.event == "replan" and before.speed == pytest.approx(0.2)  # no stop
+    fresh = TrajectoryExecutor(state.plan, "path_velocity", sample_time=T,
+                               motion="receding_horizon")
+    start = replace(fresh.initial_state([0.0], traj.x[k]), speed=before.speed)
+    u_new = fresh.output(start, [0.0], traj.x[k])
+    np.testing.assert_allclose(u_new + state.transfer, traj.u_applied[k], atol=1e-12)
+    nxt = ex.update(state, [0.0], traj.x[k + 1], traj.u_applied[k + 1])
+    np.testing.assert_allclose(nxt.transfer, math.exp(-T / 0.5) * state.transfer, atol=1e-15)
+    jump = np.abs(traj.u_cmd[k + 1] - traj.u_cmd[k]).max()
+    plain = run(TrajectoryExecutor(plan, "path_velocity", generator=gen, sample_time=T,
+                                   motion="receding_horizon", transfer_time=None,
+                                   replans=replans), 6.0)
+    plain_jump = np.abs(plain.u_cmd[k + 1] - plain.u_cmd[k]).max()
+    # the new corner follower starts cold: without the transfer its first command jumps
+    assert jump < 0.01 < 0.2 < plain_jump  # measured 0.0060 m/s against 0.222 m/s
+
+
+def test_rate_change_before_a_corner_stays_within_the_wheel_rate_limit():
+    """Receding-horizon following, path-based execution; the camera rate (revisions every 25
+    samples) starts 1 s before the first corner. With the second-order law the commanded
+    wheel speeds change by less than the wheels' rate limit, 1 m/s^2 (0.04 m/s per sample):
+    an actuator with that rate limit (1.3) never acts. The first-order law (speed cut to the
+    lowest saturation ratio of the last second in one sample, reference snapped to the robot)
+    exceeds it."""
+    plan = TrajectoryGenerator(TaskCriteria(0.2, 0.1, 0.3), LIMITS).plan(WAYPOINTS)
+    actuator = Actuator(-WHEEL, WHEEL, rate_lower=-1.0, rate_upper=1.0, size=2)
+    runs = {}
+    for law in ("second_order", "first_order"):
+        ex = TrajectoryExecutor(plan, "path_based", motion="receding_horizon", sample_time=T,
+                                rate_changes=[RateChange(9.0, 25)], path_speed_law=law)
+        scenario = Scenario(40.0, reference=0.0, initial_state=[0.0, 0.0, 0.0])
+        runs[law] = simulate(wheel_unicycle_plant(T, B), ex, actuator, scenario)
+    new, old = runs["second_order"], runs["first_order"]
+    s = np.asarray(new.info["position"])
+    k = events(new)["rate"]
+    assert s[k] < 2.0 < s[k + 50]  # the first corner (s = 2 m) comes within 2 s of the change
+    assert str(new.info["mode"][-1]) == "accomplished"
+    np.testing.assert_allclose(new.u_applied, new.u_cmd, atol=1e-12)  # rate limit never acts
+    assert np.abs(np.diff(new.u_cmd, axis=0)).max() < 1.0 * T  # measured 0.020 m/s
+    # the first-order law: a cut of 0.25 m/s in one sample; the rate limit acts (0.21 m/s)
+    assert np.abs(np.diff(old.u_cmd, axis=0)).max() > 0.2
+    assert np.abs(old.u_applied - old.u_cmd).max() > 0.1
