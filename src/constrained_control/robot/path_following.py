@@ -370,6 +370,14 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         hessian = G.T @ Qbar @ G + self.input_weight * np.eye(N)  # G^T Q G + lambda I
         self._gain = np.linalg.solve(hessian, G.T @ Qbar)  # (4.62) (G^T Q G + lambda I)^-1 G^T Q
         self._F, self._H = F, H
+        # (4.62) is linear in z and in the reference (4.66), which depends on n_hat alone:
+        # Phi = -gain F z + turn * gain (R_bar(n_hat) - H theta_r(n_hat)) with unit-turn patterns,
+        # precomputed for every n_hat = 0..N so that a sample costs one (N x 2) product
+        self._state_gain = self._gain @ F
+        steps = (np.arange(N + 1)[None, :] >= np.arange(N + 1)[:, None]).astype(float)
+        R_unit = np.zeros((N + 1, 2 * N))
+        R_unit[:, 1::2] = steps[:, 1:]  # r(k+n) = (0, theta_r(k+n)), n = 1..N
+        self._reference_gain = (R_unit - steps[:, :N] @ H.T) @ self._gain.T  # row n_hat
 
     # -- the controller contract ------------------------------------------------------------
 
@@ -418,20 +426,23 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         return dict(plan)
 
     def _compute_plan(self, state: FollowerState, posture: FloatArray) -> dict[str, Any]:
+        path, N = self.path, self.horizon
         section = state.section
-        if section == 0 and self.path.sections == 2:
-            s0, d0, _ = self.path.frame_errors(posture, 0)
-            if bool(self.path.past_bisector(s0, d0)):  # step 7: the robot crossed the bisector
-                section = 1
-        _, d, theta_e = self.path.frame_errors(posture, section)
-        n_hat = self.predict_corner(posture, section, state.curvature_plan, state.scaling_plan)
-        N = self.horizon
-        # (4.66) theta_r(k+n) relative to the active section: 0 before n_hat, the turn after
-        theta_r = np.where(np.arange(N + 1) >= n_hat, self.path.turn, 0.0)
-        R_bar = np.column_stack([np.zeros(N), theta_r[1:]]).ravel()  # r(k+1), ..., r(k+N)
+        frame0 = path.frame_errors(posture, 0)
+        if section == 0 and path.sections == 2 and bool(path.past_bisector(*frame0[:2])):
+            section = 1  # step 7: the robot crossed the bisector
+        _, d, theta_e = frame0 if section == 0 else path.frame_errors(posture, section)
+        if section != 0 or path.sections == 1:
+            n_hat = N
+        else:  # (4.68)-(4.69) with the previous plan
+            velocity: Any = (np.asarray(state.scaling_plan) * self.desired_velocity
+                             if self.corner_timing == "time" else self.desired_velocity)
+            n_hat = _corner_index(path, frame0, state.curvature_plan, velocity,
+                                  self.sample_time)
         gain_d = math.sin(theta_e) / theta_e if (self.scheduling and theta_e != 0.0) else 1.0
-        z = np.array([gain_d * d, theta_e])  # scheduled distance feedback
-        phi = self._gain @ (R_bar - self._F @ z - self._H @ theta_r[:N])  # (4.62)
+        # (4.62) Phi = gain (R_bar - F z - H R), z = (scheduled d, theta_e), R from (4.66)
+        phi = (path.turn * self._reference_gain[n_hat]
+               - self._state_gain @ np.array([gain_d * d, theta_e]))
         if self.polytope is None:
             gamma = np.ones(N)
         else:
