@@ -51,8 +51,11 @@ def test_monte_carlo_does_not_depend_on_the_number_of_processes():
     assert set(one) == set(two)
     for key in one:
         np.testing.assert_array_equal(one[key], two[key], err_msg=key)
-    # realization i is the i-th row whatever the batch
+    # realization i is the i-th row whatever the batch, with or without the baseline filter
     np.testing.assert_array_equal(study.realization(2, 5, quick)["two_r"], one["two_r"][2])
+    alone = study.monte_carlo(3, seed=5, setup=quick, baseline=False)
+    assert "one_r" not in alone
+    np.testing.assert_array_equal(alone["two_b"], one["two_b"])
 
 
 def test_step2_inherits_the_step1_residual():

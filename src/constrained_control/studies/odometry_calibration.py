@@ -301,17 +301,21 @@ def square_run(
     return out
 
 
-def realization(index: int, seed: int = 2000, setup: CalibrationSetup = SETUP) -> dict[str, Any]:
+def realization(
+    index: int, seed: int = 2000, setup: CalibrationSetup = SETUP, baseline: bool = True
+) -> dict[str, Any]:
     """One seeded Monte Carlo realization: step 1, step 2 (pipeline) and the one-step filter.
 
     Realization ``index`` uses ``numpy.random.default_rng([seed, index])`` for its parameters and
     camera noise, so a realization does not depend on how many others run or where.
+    ``baseline=False`` leaves out the one-step filter (the two-step procedure alone).
 
     Returns
     -------
     dict
         ``epsilon_a`` and ``distance_error`` of step 1 (N1 + 1,); ``two_r``, ``two_b`` (two-step)
-        and ``one_r``, ``one_b`` (one-step) of the square run (N2 + 1,); ``uncalibrated`` the
+        and, with ``baseline``, ``one_r``, ``one_b`` (one-step) of the square run (N2 + 1,);
+        ``uncalibrated`` the
         relative errors (4.22) of the nominal parameters, ``(epsilon_a, epsilon_r, epsilon_b)``
         before any calibration.
 
@@ -325,27 +329,33 @@ def realization(index: int, seed: int = 2000, setup: CalibrationSetup = SETUP) -
     nominal, true = draw_parameters(rng, setup)
     step1 = straight_run(nominal, true, rng, setup)
     corrected = step1["corrected"]
-    square = square_run(
-        corrected, true, rng,
-        {"two-step": (AugmentedCalibrationFilter, corrected),
-         "one-step": (OneStepCalibrationFilter, nominal)},
-        setup,
-    )
+    filters: dict[str, tuple[Any, OdometryParameters]] = {
+        "two-step": (AugmentedCalibrationFilter, corrected)}
+    if baseline:
+        filters["one-step"] = (OneStepCalibrationFilter, nominal)
+    square = square_run(corrected, true, rng, filters, setup)
     before = relative_errors(nominal, true)  # (4.22) of the uncalibrated robot
-    return {
+    out = {
         "epsilon_a": step1["epsilon_a"], "distance_error": step1["distance_error"],
         "two_r": square["two-step"]["epsilon_r"], "two_b": square["two-step"]["epsilon_b"],
-        "one_r": square["one-step"]["epsilon_r"], "one_b": square["one-step"]["epsilon_b"],
         "uncalibrated": np.array([before["scaling"], before["right"], before["wheel_base"]]),
     }
+    if baseline:
+        out["one_r"] = square["one-step"]["epsilon_r"]
+        out["one_b"] = square["one-step"]["epsilon_b"]
+    return out
 
 
-def _realization_task(task: tuple[int, int, CalibrationSetup]) -> dict[str, Any]:
+def _realization_task(task: tuple[int, int, CalibrationSetup, bool]) -> dict[str, Any]:
     return realization(*task)
 
 
 def monte_carlo(
-    runs: int, seed: int = 2000, setup: CalibrationSetup = SETUP, processes: int = 1
+    runs: int,
+    seed: int = 2000,
+    setup: CalibrationSetup = SETUP,
+    processes: int = 1,
+    baseline: bool = True,
 ) -> dict[str, Any]:
     """The calibration Monte Carlo: ``runs`` seeded realizations (:func:`realization`).
 
@@ -359,14 +369,17 @@ def monte_carlo(
         Experiment settings.
     processes : int
         Worker processes (1: in this process). The result does not depend on it.
+    baseline : bool
+        Also run the one-step filter (Larsen et al. 1998) on each square run (``one_r``,
+        ``one_b``); False times the two-step procedure alone.
 
     Returns
     -------
     dict
         Arrays with one row per realization: ``epsilon_a``, ``distance_error`` (step 1),
-        ``two_r``, ``two_b``, ``one_r``, ``one_b`` (square run), ``uncalibrated`` (runs, 3) with
-        the errors ``(epsilon_a, epsilon_r, epsilon_b)`` of the nominal parameters; and the time
-        axes ``step1_time``, ``step2_time``.
+        ``two_r``, ``two_b``, ``one_r``, ``one_b`` (square run; the last two with ``baseline``),
+        ``uncalibrated`` (runs, 3) with the errors ``(epsilon_a, epsilon_r, epsilon_b)`` of the
+        nominal parameters; and the time axes ``step1_time``, ``step2_time``.
 
     Examples
     --------
@@ -380,7 +393,7 @@ def monte_carlo(
     workers = int(processes)
     if workers < 1 or workers != processes:
         raise InvalidArgumentError("processes", "a positive integer", processes)
-    tasks = [(i, int(seed), setup) for i in range(count)]
+    tasks = [(i, int(seed), setup, bool(baseline)) for i in range(count)]
     if workers == 1 or count == 1:
         rows = [_realization_task(task) for task in tasks]
     else:
