@@ -472,4 +472,11 @@ def _shift_warm(qp: DenseQP, solution: QPSolution, plan: FloatArray) -> WarmStar
     # index -1 (no later stage) picks the appended 0 (inactive).
     rows = np.append(solution.active_rows, 0)[qp.row_shift]
     bounds = np.append(solution.active_bounds, 0)[qp.variable_shift]
-    return WarmStart(x=plan, active_bounds=bounds, active_rows=rows)
+    if solution.row_duals is None or solution.bound_duals is None:
+        return WarmStart(x=plan, active_bounds=bounds, active_rows=rows)
+    # OSQP: the multipliers shifted the same way (in the sparse form the dynamics rows' are
+    # the costates, shifted with the predicted states of the plan)
+    row_duals = np.append(solution.row_duals, 0.0)[qp.row_shift]
+    bound_duals = np.append(solution.bound_duals, 0.0)[qp.variable_shift]
+    return WarmStart(x=plan, active_bounds=bounds, active_rows=rows, bound_duals=bound_duals,
+                     row_duals=row_duals)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -71,11 +71,16 @@ class WarmStart:
         One flag per variable bound.
     active_rows : numpy.ndarray or None
         One flag per general row.
+    bound_duals, row_duals : numpy.ndarray or None
+        Dual guesses (multipliers, ``> 0`` at an upper bound) of the variable bounds and of the
+        general rows; used by OSQP, ignored by DAQP (its warm start is the active set).
     """
 
     x: FloatArray | None = None
     active_bounds: np.ndarray | None = None
     active_rows: np.ndarray | None = None
+    bound_duals: FloatArray | None = None
+    row_duals: FloatArray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,6 +102,9 @@ class QPSolution:
         Backend name.
     extra : dict
         Backend-specific diagnostics, copied into the controller's ``info``.
+    bound_duals, row_duals : numpy.ndarray or None
+        Multipliers of the variable bounds and of the general rows, from the backends that
+        warm-start from duals (OSQP); None otherwise.
     """
 
     x: FloatArray
@@ -106,6 +114,8 @@ class QPSolution:
     active_rows: np.ndarray
     solver: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    bound_duals: FloatArray | None = None
+    row_duals: FloatArray | None = None
 
     @property
     def success(self) -> bool:
@@ -226,31 +236,60 @@ def _failed(n: int, m: int, name: str, exc: BaseException) -> QPSolution:
 class OsqpSolver(QPSolver):
     """Sparse ADMM QP solver OSQP (Stellato et al. 2020), set up once, updated per sample.
 
+    Each solve runs ADMM to the loose ``tolerance`` and polishes: the polish step guesses the
+    active set from the ADMM iterate and solves the equality-constrained KKT system of that
+    set, which is the exact solution when the guess is right. The guess is verified, so a
+    wrong one is never returned as optimal: the polished point must satisfy the rows and
+    bounds (residuals below ``certificate_tolerance``) and every multiplier must have the sign
+    of the bound it sits at. Otherwise ADMM continues from its iterate with the tolerance
+    divided by 100 (down to ``accurate_tolerance``) and polishes again; at
+    ``accurate_tolerance`` OSQP's own ``solved`` is accepted as before.
+
     Parameters
     ----------
     qp : QPData or DenseQP
         The constant QP data.
     iteration_limit : int
-        ADMM iteration cap (status ``"iteration_limit"`` when reached).
+        ADMM iteration cap per attempt (status ``"iteration_limit"`` when reached).
     tolerance : float
-        Absolute and relative tolerance; the solution is polished.
+        Absolute and relative ADMM tolerance of the first attempt (before the polish).
     warm_start : bool
-        Start from the primal guess passed to :meth:`solve`.
+        Start from the primal and dual guesses passed to :meth:`solve`.
+    accurate_tolerance : float
+        The tightest tolerance tried when the polished point is not certified.
+    certificate_tolerance : float
+        Largest primal and dual residual of a certified polished solution.
+    check_termination : int
+        ADMM iterations between termination checks (OSQP's default is 25; a warm-started
+        solve often converges in fewer).
+    settings : mapping, optional
+        Further OSQP settings passed to ``setup`` (e.g. ``{"rho": 1.0, "scaling": 5}``);
+        they override the ones above.
+
+    Notes
+    -----
+    ``info["status"]`` is ``"optimal"`` for a certified polished solution or an OSQP
+    ``solved`` at ``accurate_tolerance``; OSQP's ``solved inaccurate`` is ``"inaccurate"``
+    (not a success). ``QPSolution.extra`` has ``polished`` (the certificate held) and
+    ``attempts``. Without a warm start the solve starts cold (``x = 0, y = 0``), so the
+    result depends only on the arguments, not on the previous solve.
 
     Examples
     --------
     >>> import numpy as np
     >>> qp = QPData(np.eye(1), np.ones((1, 1)), np.full(1, -np.inf), np.full(1, np.inf))
     >>> x = OsqpSolver(qp).solve(np.array([-3.0]), np.array([-1.0]), np.array([1.0])).x
-    >>> bool(abs(x[0] - 1.0) < 1e-6)
+    >>> bool(abs(x[0] - 1.0) < 1e-9)
     True
     """
 
     name = "osqp"
 
     def __init__(
-        self, qp: Any, iteration_limit: int = 20000, tolerance: float = 1e-9,
-        warm_start: bool = True,
+        self, qp: Any, iteration_limit: int = 20000, tolerance: float = 1e-4,
+        warm_start: bool = True, *, accurate_tolerance: float = 1e-9,
+        certificate_tolerance: float = 1e-9, check_termination: int = 5,
+        settings: Mapping[str, Any] | None = None,
     ) -> None:
         import osqp
         import scipy.sparse as sparse
@@ -262,11 +301,15 @@ class OsqpSolver(QPSolver):
         vhi = np.asarray(qp.variable_upper, float)
         self._bounded = np.flatnonzero(np.isfinite(vlo) | np.isfinite(vhi))
         identity = sparse.eye(self.n, format="csc")[self._bounded]
-        rows = sparse.vstack([identity, A])
+        rows = sparse.csc_matrix(sparse.vstack([identity, A]))
         self._vlo = vlo[self._bounded]
         self._vhi = vhi[self._bounded]
         self._rows = int(rows.shape[0])
+        self._matrix = rows.tocsr()  # for the certificate: z = [I; A] x
         self.warm_start = bool(warm_start)
+        self.tolerance = float(tolerance)
+        self.accurate_tolerance = min(float(accurate_tolerance), self.tolerance)
+        self.certificate_tolerance = float(certificate_tolerance)
         self._solver = osqp.OSQP()
         # set up with the rows' constant bounds when known: OSQP picks a larger step for the
         # equality rows (the dynamics of the sparse form) from the bounds it sees at setup
@@ -274,31 +317,80 @@ class OsqpSolver(QPSolver):
         row_upper = np.asarray(getattr(qp, "upper", np.full(self.m, np.inf)), float)
         lower = np.concatenate([self._vlo, row_lower])
         upper = np.concatenate([self._vhi, row_upper])
+        options: dict[str, Any] = {
+            "verbose": False, "eps_abs": self.tolerance, "eps_rel": self.tolerance,
+            "polishing": True, "max_iter": int(iteration_limit), "warm_starting": True,
+            "check_termination": int(check_termination),
+            # five refinement steps of the polished KKT solve (OSQP: 3) bring its residuals
+            # from ~1e-9 to ~1e-11 for a few percent of the polish time
+            "polish_refine_iter": 5,
+        }
+        options.update(settings or {})
         self._solver.setup(
             # a representative q (the constant part: slack penalties) fixes OSQP's cost scaling
             sparse.triu(sparse.csc_matrix(H), format="csc"),
             np.asarray(getattr(qp, "f_constant", np.zeros(self.n)), float),
-            sparse.csc_matrix(rows), lower, upper, verbose=False, eps_abs=tolerance,
-            eps_rel=tolerance, polishing=True, max_iter=int(iteration_limit),
-            warm_starting=True,
+            rows, lower, upper, **options,
         )
+        self._x0 = np.zeros(self.n)
+        self._y0 = np.zeros(self._rows)
+
+    def _start(self, warm: WarmStart | None) -> tuple[FloatArray, FloatArray]:
+        if not self.warm_start or warm is None or warm.x is None:
+            return self._x0, self._y0
+        y = self._y0
+        if warm.bound_duals is not None and warm.row_duals is not None:
+            y = np.concatenate([np.asarray(warm.bound_duals, float)[self._bounded],
+                                np.asarray(warm.row_duals, float)])
+        return np.asarray(warm.x, float), y
+
+    def _certified(self, result: Any, lower: FloatArray, upper: FloatArray) -> bool:
+        # the polished point solves the KKT system of its active set; it is the optimum when
+        # it is feasible and every multiplier has the sign of the bound it sits at
+        info = result.info
+        if info.status_polish != 1:
+            return False
+        y = np.asarray(result.y, float)
+        z = self._matrix @ np.asarray(result.x, float)
+        # OSQP's residuals (unscaled), relative to the size of the rows and multipliers
+        y_size = max(1.0, float(np.max(np.abs(y)))) if y.size else 1.0
+        z_size = max(1.0, float(np.max(np.abs(z)))) if z.size else 1.0
+        tol = self.certificate_tolerance
+        if not (info.prim_res <= tol * z_size and info.dual_res <= tol * y_size):
+            return False
+        gap = 1e-6 * np.maximum(1.0, np.abs(z))
+        wrong_upper = (y > tol * y_size) & (z < upper - gap)
+        wrong_lower = (y < -tol * y_size) & (z > lower + gap)
+        return not bool(np.any(wrong_upper | wrong_lower))
 
     def solve(
         self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
     ) -> QPSolution:
+        lo = np.concatenate([self._vlo, lower])
+        hi = np.concatenate([self._vhi, upper])
+        attempts, iterations, polished = 0, 0, False
         try:
-            self._solver.update(
-                q=np.asarray(f, float),
-                l=np.concatenate([self._vlo, lower]),
-                u=np.concatenate([self._vhi, upper]),
-            )
-            if self.warm_start and warm is not None and warm.x is not None:
-                self._solver.warm_start(x=np.asarray(warm.x, float))
-            result = self._solver.solve(raise_error=False)
-            if str(result.info.status) != "solved":
-                # a stale internal iterate (OSQP keeps the last one) can stall ADMM: go cold
-                self._solver.warm_start(x=np.zeros(self.n), y=np.zeros(self._rows))
+            self._solver.update(q=np.asarray(f, float), l=lo, u=hi)
+            self._solver.warm_start(*self._start(warm))
+            eps = self.tolerance
+            while True:
+                # ADMM goes on from its last iterate when the tolerance is tightened
                 result = self._solver.solve(raise_error=False)
+                attempts += 1
+                iterations += int(result.info.iter)
+                if str(result.info.status) == "solved":
+                    polished = self._certified(result, lo, hi)
+                    if polished or eps <= self.accurate_tolerance:
+                        break
+                    eps = max(eps * 1e-2, self.accurate_tolerance)
+                    self._solver.update_settings(eps_abs=eps, eps_rel=eps)
+                elif attempts == 1 and warm is not None and self.warm_start:
+                    # a poor warm start can stall ADMM: go cold once
+                    self._solver.warm_start(self._x0, self._y0)
+                else:
+                    break
+            if eps != self.tolerance:
+                self._solver.update_settings(eps_abs=self.tolerance, eps_rel=self.tolerance)
         except Exception as exc:
             return _failed(self.n, self.m, self.name, exc)
         text = str(result.info.status)
@@ -309,19 +401,24 @@ class OsqpSolver(QPSolver):
         x = np.asarray(result.x, float) if result.x is not None else np.full(self.n, np.nan)
         size = len(self._vlo) + self.m
         y = np.asarray(result.y, float) if result.y is not None else np.zeros(size)
+        y = np.nan_to_num(y)
         scale = 1e-7 * max(1.0, float(np.max(np.abs(y))) if y.size else 1.0)
-        flags = _flags(np.nan_to_num(y), scale)
+        flags = _flags(y, scale)
         bounds = np.zeros(self.n, np.int8)
         bounds[self._bounded] = flags[: self._bounded.size]
-        return QPSolution(x, status, int(result.info.iter), bounds,
-                          flags[self._bounded.size :], self.name)
+        bound_duals = np.zeros(self.n)
+        bound_duals[self._bounded] = y[: self._bounded.size]
+        return QPSolution(x, status, iterations, bounds, flags[self._bounded.size :], self.name,
+                          {"polished": polished, "attempts": attempts}, bound_duals,
+                          y[self._bounded.size :])
 
 
 SolverFactory = Callable[[Any], QPSolver]
 
 def _sparse_osqp(qp: Any) -> QPSolver:
-    # ADMM on the sparse form stalls near 1e-9; 1e-7 plus polishing is as accurate
-    return OsqpSolver(qp, tolerance=1e-7)
+    # ADMM on the sparse form stalls near 1e-9: its last resort (after an uncertified polish)
+    # is 1e-7 plus polishing, as accurate on these problems
+    return OsqpSolver(qp, accurate_tolerance=1e-7)
 
 
 _BACKENDS: dict[str, SolverFactory] = {
