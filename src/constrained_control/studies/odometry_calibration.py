@@ -568,6 +568,9 @@ def run(quick: bool = False, processes: int | None = None) -> StudyResult:
             "S(M) [%]": 100 * np.mean(np.abs(errors[:, -1])),
             "S(uncalibrated)/S(M)": improvement(errors, uncalibrated[:, column]),
             "S(0)/S(M)": improvement(errors),
+            # another reading of "in average": the geometric mean of the per-run ratios
+            "geometric mean of |eps(uncal.)/eps(M)|": float(np.exp(np.mean(np.log(
+                np.abs(uncalibrated[:, column] / errors[:, -1]))))),
             "thesis": thesis,
         })
     summary = pd.DataFrame(rows).set_index("factor")
