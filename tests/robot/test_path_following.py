@@ -177,3 +177,20 @@ def test_nonlinear_rh_takes_a_150_degree_turn():
     assert metrics["overshoot [m]"] < 0.05  # Fig 4.16: "hardly any overshooting"
     assert metrics["final |d| [m]"] < 0.01
     assert all(LIMITS.contains(u, tol=1e-9) for u in traj.u_applied)
+
+
+def test_corner_filter_is_the_first_order_recursion():
+    path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
+    posture = np.array([-0.5, 0.02, 0.1])
+    plan = np.full(100, 0.5)
+    raw = RecedingHorizonPathFollower(path, 0.2, LIMITS)._plan(
+        FollowerState(0, plan, np.ones(100)), posture)["n_hat"]
+    filtered = RecedingHorizonPathFollower(path, 0.2, LIMITS, corner_filter=0.6)
+    out = filtered._plan(FollowerState(0, plan, np.ones(100), corner_estimate=30.0), posture)
+    # n_f(k) = a (n_f(k-1) - 1) + (1 - a) n_hat(k)
+    assert out["corner_estimate"] == pytest.approx(0.6 * 29.0 + 0.4 * raw)
+    assert out["n_hat"] == round(0.6 * 29.0 + 0.4 * raw)
+    # no previous estimate (or the corner was out of view): the raw one
+    assert filtered._plan(FollowerState(0, plan, np.ones(100)), posture)["n_hat"] == raw
+    with pytest.raises(InvalidArgumentError, match="corner_filter"):
+        RecedingHorizonPathFollower(path, 0.2, corner_filter=1.0)

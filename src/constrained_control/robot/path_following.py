@@ -228,11 +228,15 @@ class FollowerState:
         ``Phi`` of the previous sample, used to predict the corner arrival (4.68).
     scaling_plan : numpy.ndarray, shape (N,)
         ``Gamma`` of the previous sample (4.63).
+    corner_estimate : float
+        The corner estimate ``n_hat`` of the previous sample, low-pass filtered with
+        ``corner_filter > 0`` (infinite: none yet).
     """
 
     section: int
     curvature_plan: Any
     scaling_plan: Any
+    corner_estimate: float = math.inf
 
 
 class _RecedingHorizonFollower(Controller):
@@ -317,6 +321,12 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         time* of the arrival; when the robot slows down in a turn that is later than the
         predictor's sample, the reference turns too late and the robot overshoots (10.5 cm at
         150 degrees against 7.7 cm with "arc_length", DETAILS' weights).
+    corner_filter : float
+        Pole ``a`` in ``[0, 1)`` of a first-order low-pass filter on the corner estimate, which
+        the thesis suggests against the small fluctuation the on-line estimate (4.69) induces
+        (Fig 4.15 text): ``n_f(k) = a (n_f(k-1) - 1) + (1 - a) n_hat(k)`` (the previous
+        estimate is one sample closer now), rounded; restarted while the corner is not in
+        view. 0 (default): no filter.
 
     Examples
     --------
@@ -341,6 +351,7 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         heading_weight: float = 0.08,
         scheduling: bool = True,
         corner_timing: str = "arc_length",
+        corner_filter: float = 0.0,
     ) -> None:
         self._set_common(path, desired_velocity, polytope, sample_time, horizon, input_weight,
                          heading_weight)
@@ -348,6 +359,11 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         if corner_timing not in ("arc_length", "time"):
             raise InvalidArgumentError("corner_timing", '"arc_length" or "time"', corner_timing)
         self.corner_timing = corner_timing
+        a = float(corner_filter)
+        if not 0.0 <= a < 1.0:
+            raise InvalidArgumentError("corner_filter", "a pole 0 <= corner_filter < 1",
+                                       corner_filter)
+        self.corner_filter = a
         self._build()
 
     def _build(self) -> None:
@@ -392,11 +408,12 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         posture = self._measurement(y)
         plan = self._plan(state, posture)
         section = plan["section"]
-        return FollowerState(section, plan["phi"], plan["gamma"])
+        return FollowerState(section, plan["phi"], plan["gamma"], plan["corner_estimate"])
 
     def info(self, state: FollowerState) -> dict[str, Any]:
         return {"section": state.section, "gamma": float(state.scaling_plan[0]),
-                "phi": float(state.curvature_plan[0])}
+                "phi": float(state.curvature_plan[0]),
+                "corner_estimate": float(state.corner_estimate)}
 
     # -- one sample of Algorithm 4.3.1 ------------------------------------------------------
 
@@ -439,6 +456,12 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
                              if self.corner_timing == "time" else self.desired_velocity)
             n_hat = _corner_index(path, frame0, state.curvature_plan, velocity,
                                   self.sample_time)
+        estimate = float(n_hat)
+        previous = float(getattr(state, "corner_estimate", math.inf))
+        if self.corner_filter > 0.0 and n_hat < N and previous < N:
+            a = self.corner_filter  # low-pass filtered n_hat, one sample closer than before
+            estimate = a * max(previous - 1.0, 0.0) + (1.0 - a) * n_hat
+            n_hat = min(N, max(0, round(estimate)))
         gain_d = math.sin(theta_e) / theta_e if (self.scheduling and theta_e != 0.0) else 1.0
         # (4.62) Phi = gain (R_bar - F z - H R), z = (scheduled d, theta_e), R from (4.66)
         phi = (path.turn * self._reference_gain[n_hat]
@@ -449,7 +472,7 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
             gamma = velocity_scalings(self.polytope, self.desired_velocity, phi)  # (4.63)
         v = float(gamma[0]) * self.desired_velocity  # step 6
         return {"section": section, "phi": phi, "gamma": gamma, "v": v,
-                "omega": v * float(phi[0]), "n_hat": n_hat}
+                "omega": v * float(phi[0]), "n_hat": n_hat, "corner_estimate": estimate}
 
 
 @dataclass(frozen=True)
@@ -653,7 +676,7 @@ class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
         if section == 0 and self.path.sections == 2:
             s0, d0, _ = self.path.frame_errors(self._measurement(y), 0)
             section = 1 if bool(self.path.past_bisector(s0, d0)) else 0
-        return NonlinearFollowerState(section, phi, gamma, status, iterations)
+        return NonlinearFollowerState(section, phi, gamma, status=status, iterations=iterations)
 
     def info(self, state: FollowerState) -> dict[str, Any]:
         return {"section": state.section, "gamma": float(state.scaling_plan[0]),

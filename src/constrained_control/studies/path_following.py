@@ -22,7 +22,7 @@ Reconstructions (DETAILS 5.4; the thesis lost them):
   (``corner_timing="arc_length"``); predicting it with the scaled velocities
   (``corner_timing="time"``) turns the reference too late when the robot slows down in the
   turn, which is the other half of the 150 degree overshoot (table); no low-pass filter on
-  ``n_hat``;
+  ``n_hat`` (a table shows a filter with pole 0.8 against none on the Fig 4.15 run);
 * "overshoot" of a turn: the largest excursion beyond the outgoing line after the switch.
 
 The nonlinear receding-horizon controller (4.46)-(4.51)
@@ -173,6 +173,20 @@ def run(quick: bool = False) -> StudyResult:
         "yes" if float(table90["final |d| [m]"].max()) < 0.01 else "no")
     fig415 = runs90[(-1.0, 0.0, 0.0)]
     inside = all(LIMITS.contains(u, tol=1e-9) for t in runs90.values() for u in t.u_applied)
+    # the thesis: the on-line estimate of n_hat induces a small fluctuation, which "could be
+    # reduced by low-pass filtering the estimate"
+    rows415 = []
+    for pole in (0.0, 0.8):
+        traj = fig415 if pole == 0.0 else follow(p90, (-1.0, 0.0, 0.0), 15.0, corner_filter=pole)
+        estimate = np.asarray(traj.info["corner_estimate"], dtype=float)
+        in_view = estimate < 100
+        rows415.append({
+            "corner filter pole": pole,
+            "jumps of n_hat by more than 1 sample": int(
+                (np.abs(np.diff(estimate[in_view])) > 1.5).sum()),
+            "total variation of omega [rad/s]": float(np.abs(np.diff(traj.u_applied[:, 1])).sum()),
+            "overshoot [m]": turn_metrics(p90, traj)["overshoot [m]"]})
+    table415 = pd.DataFrame(rows415).set_index("corner filter pole")
     ours["Fig 4.15 scaled velocities inside the constraints"] = "yes" if inside else "no"
 
     # -- Fig 4.16: turns of 30 to 150 degrees ---------------------------------------------
@@ -243,6 +257,8 @@ def run(quick: bool = False) -> StudyResult:
         "path_following", ours,
         tables=[Table("Figs 4.12-4.13: straight path from (0, 1 m, 0)", fig412.round(3)),
                 Table("Fig 4.14: 90 degree turn from several starts", table90.round(4)),
+                Table("Fig 4.15: the corner estimate with and without a low-pass filter",
+                      table415.round(4)),
                 Table("Fig 4.16: turns from (-1, 0, 0), one parameter set", table_turn.round(4)),
                 Table("Fig 4.17: parameter variation on the 90 degree turn", table17.round(4)),
                 Table("Nonlinear receding horizon (4.46)-(4.51) on the turns from (-1, 0, 0)",
