@@ -69,7 +69,7 @@ def test_hand_over_without_the_transfer_is_the_posture_command(twin):
 
 def test_hand_over_with_the_transfer_is_an_order_smaller(flown, twin):
     """With the transfer state of (2.82) the posture controller starts at the applied input:
-    the jump is the one-sample change of its command, measured 0.0009 m/s against 0.019 m/s
+    the jump is the one-sample change of its command, measured 0.0027 m/s against 0.0995 m/s
     without (requirement: below a tenth), and the difference fades without a bump."""
     jump, plain = study.handover_jump(flown), study.handover_jump(twin)
     assert jump < 0.1 * plain
@@ -82,7 +82,7 @@ def test_hand_over_with_the_transfer_is_an_order_smaller(flown, twin):
 def test_rate_change_before_the_last_corner_does_not_cut_the_wheels(flown):
     """The camera rate starts at 28 s, just before the last corner (s = 4.9 m): the commanded
     wheel speeds change by less than 0.05 m/s per sample from there to the goal (measured
-    0.035), where the first-order path speed law cut them by 0.24 m/s in one sample."""
+    0.019), where the first-order path speed law cut them by 0.24 m/s in one sample."""
     traj = flown["trajectory"]
     events = [str(e) for e in traj.info["event"]]
     start, stop = events.index("rate"), events.index("goal")

@@ -277,29 +277,26 @@ def test_validation():
 
 
 def test_second_order_pvc_follows_the_nominal_time_law_without_saturation():
-    """Analytic: every piece of the profile has v_n^2 linear in s (constant acceleration), and
-    the second-order law sddot = a_n(s) + (v_n(s) - sdot)/T, integrated exactly over a sample,
-    stays on it: sdot = v_n(s) to rounding except at the samples that cross a kink (within
-    a T there). So s(t) = s_n(t - delta): the time law of the plan, delayed by the constant
-    delta < T picked up starting from rest (s_n starts at the creep speed)."""
+    """Analytic: every piece of the profile has v_n^2 linear in s (constant acceleration); the
+    second-order law picks the constant path acceleration of each sample that lands on
+    v_n(s) at the next sample, so without saturation sdot = v_n(s) at every sample (to
+    rounding), and s(t) = s_n(t - delta): the plan's time law, delayed by a constant delta < T
+    from the start at rest (s_n starts at the creep speed)."""
     gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
     plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
     traj = run(TrajectoryExecutor(plan, "path_velocity", sample_time=T), 20.0)
-    e = events(traj)
-    end = e["accomplished"]
+    end = events(traj)["accomplished"]
     s = np.asarray(traj.info["position"])[:end]
     speed = np.asarray(traj.info["speed"])[:end]
     assert np.min(traj.info["saturation"]) == 1.0  # nothing saturates
-    off = np.abs(speed - plan.profile.speeds(s))
-    # exact at 96 % of the samples (measured 0.959); the others: the start from rest, kinks
-    assert np.mean(off < 1e-12) > 0.95 and off.max() <= 0.3 * T + 1e-12
+    np.testing.assert_allclose(speed, plan.profile.speeds(s), rtol=0, atol=1e-12)
     assert np.abs(np.diff(speed)).max() <= 0.3 * T + 1e-12  # sddot within the plan's a
     t = traj.t[:end] + T  # info is recorded after the update: the state of the next sample
     k = int(np.searchsorted(t, 5.0))  # at cruise
     delta = (plan.nominal_position(t[k]) - s[k]) / 0.2
-    assert 0.0 <= delta < T
+    assert 0.0 <= delta < T  # measured 0.024 s
     shifted = np.array([plan.nominal_position(max(ti - delta, 0.0)) for ti in t])
-    assert np.abs(s - shifted).max() < 1e-3  # (the schedule s_n is tabulated on a 1 mm grid)
+    assert np.abs(s - shifted).max() < 5e-4  # measured 0.15 mm (s_n tabulated on 1 mm)
 
 
 def test_second_order_pvc_lead_bounded_and_path_speed_rate_limited_under_saturation():
@@ -357,9 +354,10 @@ def test_rate_change_before_a_corner_stays_within_the_wheel_rate_limit():
     """Receding-horizon following, path-based execution; the camera rate (revisions every 25
     samples) starts 1 s before the first corner. With the second-order law the commanded
     wheel speeds change by less than the wheels' rate limit, 1 m/s^2 (0.04 m/s per sample):
-    an actuator with that rate limit (1.3) never acts. The first-order law (speed cut to the
-    lowest saturation ratio of the last second in one sample, reference snapped to the robot)
-    exceeds it."""
+    an actuator with that rate limit (1.3) never acts until the mission is accomplished (the
+    stop at the end, without a posture controller, is a stop: 0.07 m/s in one sample). The
+    first-order law (speed cut to the lowest saturation ratio of the last second in one
+    sample, reference snapped to the robot) exceeds it."""
     plan = TrajectoryGenerator(TaskCriteria(0.2, 0.1, 0.3), LIMITS).plan(WAYPOINTS)
     actuator = Actuator(-WHEEL, WHEEL, rate_lower=-1.0, rate_upper=1.0, size=2)
     runs = {}
@@ -373,8 +371,10 @@ def test_rate_change_before_a_corner_stays_within_the_wheel_rate_limit():
     k = events(new)["rate"]
     assert s[k] < 2.0 < s[k + 50]  # the first corner (s = 2 m) comes within 2 s of the change
     assert str(new.info["mode"][-1]) == "accomplished"
-    np.testing.assert_allclose(new.u_applied, new.u_cmd, atol=1e-12)  # rate limit never acts
-    assert np.abs(np.diff(new.u_cmd, axis=0)).max() < 1.0 * T  # measured 0.020 m/s
+    # up to "mission accomplished", whose stop (no posture controller here) is immediate
+    end = events(new)["accomplished"]
+    np.testing.assert_allclose(new.u_applied[:end + 1], new.u_cmd[:end + 1], atol=1e-12)
+    assert np.abs(np.diff(new.u_cmd[:end + 1], axis=0)).max() < 1.0 * T  # measured 0.018
     # the first-order law: a cut of 0.25 m/s in one sample; the rate limit acts (0.21 m/s)
     assert np.abs(np.diff(old.u_cmd, axis=0)).max() > 0.2
     assert np.abs(old.u_applied - old.u_cmd).max() > 0.1

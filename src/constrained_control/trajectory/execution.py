@@ -317,8 +317,8 @@ class TrajectoryExecutor(Controller):
     >>> ex.output(s, [0.0], [0.0, 0.0, 0.0])           # at rest on the start: wheels at rest
     array([0., 0.])
     >>> s = ex.update(s, [0.0], [0.0, 0.0, 0.0], [0.0, 0.0])
-    >>> round(s.speed, 4), round(s.position, 5)  # sdot = v_n(0) (the creep), s = dt sdot / 2
-    (0.01, 0.0002)
+    >>> round(s.speed, 4), round(s.position, 5)  # on the profile at once: sdot = a T = v_n(s)
+    (0.012, 0.00024)
     """
 
     input_size = 2
@@ -696,10 +696,11 @@ class TrajectoryExecutor(Controller):
                       period: int) -> tuple[float, float, float, float]:
         """One sample of the second-order path velocity controller (Dahl and Nielsen 1990).
 
-        ``sddot = w`` with ``w = sat_[-a, a](a_n(s) + (v_goal - sdot) / T)``, ``v_goal =
-        min(v_n(s) phi, cap)``; ``(s, sdot)`` integrated exactly over the sample (constant
-        ``w``). The cap (saturation feedback) and, path-based, the snap of ``s`` to the robot's
-        projection are revised every ``period`` samples. Returns ``(s, sdot, w, cap)``.
+        The path acceleration ``w`` (constant over the sample, ``(s, sdot)`` integrated
+        exactly) is the one that lands on the goal speed at the next sample,
+        ``sdot + T w = g(s + T sdot + T^2 w / 2)`` with ``g(s) = min(v_n(s) phi, cap)``,
+        within ``[-a, a]`` (and ``sdot >= 0``). The cap (saturation feedback) is revised
+        every ``period`` samples. Returns ``(s, sdot, w, cap)``.
         """
         dt = self.sample_time
         profile = plan.profile
@@ -707,18 +708,27 @@ class TrajectoryExecutor(Controller):
         if since >= period:
             # saturation feedback of Fig 3.2: while saturated, the speed the actuators gave
             cap = lowest * speed if lowest < 1.0 - 1e-9 else math.inf
-        nominal = profile.speed(position)
-        if self.execution == "path_velocity":
-            nominal *= self._lead_factor(position, projection)  # measurement feedback
-        goal = min(nominal, cap)
-        # nominal path acceleration d/ds (v_n^2 / 2) plus a deadbeat speed loop, within the
-        # plan's acceleration: sdot never changes by more than a T in a sample
-        w = min(max(profile.acceleration(position) + (goal - speed) / dt, -a), a)
+        phi = self._lead_factor(position, projection) if self.execution == "path_velocity" else 1.0
+
+        def miss(w: float) -> float:  # increasing in w (|d g/ds| T / 2 < 1 on every piece)
+            ahead = position + dt * speed + 0.5 * dt * dt * w
+            return speed + dt * w - min(profile.speed(ahead) * phi, cap)
+
+        low, high = max(-a, -speed / dt), a
+        if miss(high) <= 0.0:
+            w = high  # cannot reach the goal within a sample: the plan's acceleration
+        elif miss(low) >= 0.0:
+            w = low  # braking at the plan's deceleration (or to rest)
+        else:
+            for _ in range(40):  # bisection: |w - w*| < 2 a / 2^40
+                middle = 0.5 * (low + high)
+                if miss(middle) > 0.0:
+                    high = middle
+                else:
+                    low = middle
+            w = 0.5 * (low + high)
         new_speed = max(0.0, speed + dt * w)
         new_position = position + 0.5 * dt * (speed + new_speed)  # exact for constant w
-        # never faster than the plan at the new position: v_n is continuous in s and falls by
-        # at most a T per sample along any motion with sdot <= v_n, so the cap does not bump
-        new_speed = min(new_speed, profile.speed(new_position))
         return min(plan.path.length, new_position), new_speed, w, cap
 
     def _switched(self, state: ExecutorState, plan: Plan, posture: FloatArray, speed: float,
