@@ -83,7 +83,8 @@ def test_improvement_counts_from_the_given_initial_errors():
 def test_quick_study_against_the_thesis():
     result = study.run(quick=True)
     frame = result.compare().set_index("quantity")
-    for quantity in ("Fig 4.3 improvement of gamma_a, S(0)/S(M)",
+    for quantity in ("Fig 4.2 final |epsilon_a| 0.004 % inside our 5-95 % range of realizations",
+                     "Fig 4.3 improvement of gamma_a, S(0)/S(M)",
                      "Fig 4.6 improvement of gamma_b, S(uncalibrated)/S(M)",
                      "Fig 4.5 noiseless fixes: convergence",
                      "One-step filter (Larsen 1998) against two-step: final S_r and S_b",
