@@ -17,14 +17,18 @@ step are recorded and replayed, in the same process, to
 
 Every peer's first move is compared with ours (max abs difference printed), so all solve the
 same problem. Metrics: median and 99th-percentile step time, and the mean over the steps with
-an active constraint. Also: how our per-step median grows with N2 = 25, 50, 100, 200 with the
-DAQP backend and the OSQP backend on the condensed and on the sparse QP.
+an active constraint. Also: how our per-step median grows with N2 = 25, 50, 100, 200, 400
+(``--horizons``) with the DAQP backend and the OSQP backend on the condensed and on the sparse
+QP, on the first 150 s of the experiment; for each OSQP run the mean ADMM iterations per step
+and the largest difference of its applied inputs from the DAQP run's are reported too.
 
 Each contestant is run ``--repeat`` times (default 3) and the per-step minimum is kept, so
 that preemption spikes of the shared machine do not dominate the percentiles.
 
 Run: python benchmarks/bench_mpc.py [--json out.json] [--quick] [--repeat 3]
-(``--quick``: 150 s of the experiment and fewer do-mpc steps.)
+[--horizons 25 50 100 200 400] [--horizons-only]
+(``--quick``: 150 s of the experiment and fewer do-mpc steps; ``--horizons-only``: only the
+horizon scaling, whose entries then replace those of an existing ``--json`` file.)
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ class Timed(Controller):
         for key in ("input_size", "reference_size", "measurement_size", "sample_time", "preview"):
             setattr(self, key, getattr(controller, key))
         self.times: list[float] = []
+        self.iterations: list[int] = []
         self.records: list[dict[str, Any]] = []
         self._start = 0.0
 
@@ -71,6 +76,7 @@ class Timed(Controller):
         x_filtered = state.x_hat + ctrl.observer_gain @ (y_arr - ctrl._C @ state.x_hat)
         p = ctrl.problem.parameters(x_filtered, state.z, state.u_prev, np.asarray(r, float))
         info = ctrl.info(new)
+        self.iterations.append(int(info.get("iterations", 0)))
         self.records.append({
             "x": x_filtered, "z": np.array(state.z), "u_prev": np.array(state.u_prev),
             "r": float(np.asarray(r).ravel()[0]), "p": p, "u": np.array(u_applied),
@@ -251,14 +257,66 @@ def bench_do_mpc(timed: Timed, steps: int) -> tuple[list[float], float, list[boo
     return times, worst, active
 
 
+def horizon_scaling(horizons: Any, repeat: int) -> list[dict[str, Any]]:
+    """Median step of our controller with each backend for each N2 (first 150 s)."""
+    entries = []
+    labels = {"osqp": "ours with osqp (condensed)", "osqp-sparse": "ours with osqp (sparse)"}
+    for horizon in horizons:
+        medians: dict[str, float] = {}
+        iterations: dict[str, float] = {}
+        agreement: dict[str, float] = {}
+        reference = None
+        for solver in ("daqp", "osqp", "osqp-sparse"):
+            runs = [run_ours(True, solver, horizon) for _ in range(repeat)]
+            medians[solver] = float(np.median(np.min([run.times for run in runs], axis=0)))
+            applied = np.array([rec["u"] for rec in runs[0].records])
+            iterations[solver] = float(np.mean(runs[0].iterations))
+            if reference is None:
+                reference = applied
+            else:
+                agreement[solver] = float(np.max(np.abs(applied - reference)))
+        print(f"N2={horizon}: " + ", ".join(
+            f"{k} {v * 1e6:.0f} us ({iterations[k]:.1f} it)" for k, v in medians.items())
+            + "; max |u - u_daqp| " + ", ".join(f"{k} {v:.1e}" for k, v in agreement.items()))
+        entries.append({
+            "name": "mpc step vs horizon", "case": f"N2={horizon}, Nu=N2-1, first 150 s",
+            "metric": "median step time (s)", "ours": medians["daqp"],
+            "peers": {labels[k]: medians[k] for k in labels},
+            "ratio_to": {labels[k]: medians[k] / medians["daqp"] for k in labels},
+            "note": "ours = DAQP backend (condensed, warm-started by active set); peers = our "
+                    "OSQP backend (ADMM to 1e-4, verified polish, primal-dual warm start) on "
+                    "the condensed QP and on the sparse QP (states as variables); mean "
+                    "iterations per step " + ", ".join(
+                        f"{k} {v:.1f}" for k, v in iterations.items())
+                    + "; largest |u_osqp - u_daqp| over the run " + ", ".join(
+                        f"{k} {v:.1e}" for k, v in agreement.items()),
+        })
+    return entries
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", default=None, help="write the results here")
     parser.add_argument("--quick", action="store_true", help="short run")
     parser.add_argument("--repeat", type=int, default=3, help="runs per contestant")
+    parser.add_argument("--horizons", type=int, nargs="+", default=[25, 50, 100, 200, 400],
+                        help="N2 values of the horizon scaling")
+    parser.add_argument("--horizons-only", action="store_true",
+                        help="only the horizon scaling (replaces its entries in --json)")
     args = parser.parse_args()
     repeat = max(1, args.repeat)
-
+    if args.horizons_only:
+        scaling = horizon_scaling(args.horizons, repeat)
+        if args.json:
+            try:
+                with open(args.json, encoding="utf-8") as handle:
+                    kept = [entry for entry in json.load(handle)["benchmarks"]
+                            if entry["name"] != "mpc step vs horizon"]
+            except FileNotFoundError:
+                kept = []
+            with open(args.json, "w", encoding="utf-8") as handle:
+                json.dump({"benchmarks": kept + scaling}, handle, indent=1)
+        return
     runs = [run_ours(args.quick) for _ in range(repeat)]
     ours = runs[0]
     ours_times = np.min([run.times for run in runs], axis=0)
@@ -294,29 +352,12 @@ def main() -> None:
                     + ", ".join(f"{k} {v:.1e}" for k, v in agreement.items())
                     + "; do-mpc on a subsample of the steps",
         })
-    scaling: dict[str, dict[int, float]] = {"daqp": {}, "osqp": {}, "osqp-sparse": {}}
-    for horizon in (25, 50, 100, 200):
-        for solver in scaling:
-            times = np.min([run_ours(True, solver, horizon).times for _ in range(repeat)], axis=0)
-            scaling[solver][horizon] = float(np.median(times))
-        entries.append({
-            "name": "mpc step vs horizon", "case": f"N2={horizon}, Nu=N2-1, first 150 s",
-            "metric": "median step time (s)", "ours": scaling["daqp"][horizon],
-            "peers": {"ours with osqp (condensed)": scaling["osqp"][horizon],
-                      "ours with osqp (sparse)": scaling["osqp-sparse"][horizon]},
-            "ratio_to": {"ours with osqp (condensed)": scaling["osqp"][horizon]
-                         / scaling["daqp"][horizon],
-                         "ours with osqp (sparse)": scaling["osqp-sparse"][horizon]
-                         / scaling["daqp"][horizon]},
-            "note": "ours = DAQP backend (condensed, warm-started); peers = our OSQP backend on "
-                    "the condensed QP and on the sparse QP (states as variables)",
-        })
+    entries += horizon_scaling(args.horizons, repeat)
     print(f"{'':24s}{'median':>12s}{'p99':>12s}{'mean active':>14s}")
     for name, values in results.items():
         print(f"{name:24s}{values['median']:12.2e}{values['p99']:12.2e}"
               f"{values['mean_active']:14.2e}")
     print("first-move agreement with ours:", {k: f"{v:.1e}" for k, v in agreement.items()})
-    print("median vs N2:", {s: {h: f"{t:.1e}" for h, t in v.items()} for s, v in scaling.items()})
     if args.json:
         with open(args.json, "w", encoding="utf-8") as handle:
             json.dump({"benchmarks": entries}, handle, indent=1)

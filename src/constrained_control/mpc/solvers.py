@@ -236,14 +236,17 @@ def _failed(n: int, m: int, name: str, exc: BaseException) -> QPSolution:
 class OsqpSolver(QPSolver):
     """Sparse ADMM QP solver OSQP (Stellato et al. 2020), set up once, updated per sample.
 
-    Each solve runs ADMM to the loose ``tolerance`` and polishes: the polish step guesses the
-    active set from the ADMM iterate and solves the equality-constrained KKT system of that
-    set, which is the exact solution when the guess is right. The guess is verified, so a
-    wrong one is never returned as optimal: the polished point must satisfy the rows and
-    bounds (residuals below ``certificate_tolerance``) and every multiplier must have the sign
-    of the bound it sits at. Otherwise ADMM continues from its iterate with the tolerance
-    divided by 100 (down to ``accurate_tolerance``) and polishes again; at
-    ``accurate_tolerance`` OSQP's own ``solved`` is accepted as before.
+    A solve whose warm start has no active inequality first tries the unconstrained optimum
+    (equality rows kept, e.g. the dynamics of the sparse form) from a factorization made at
+    construction: when it satisfies every row and bound it is the solution, and OSQP is not
+    called. Otherwise ADMM runs to the loose
+    ``tolerance`` and polishes: the polish guesses the active set from the ADMM iterate and
+    solves the KKT system of that set, which is the exact solution when the guess is right.
+    The guess is verified, so a wrong one is never returned as optimal: the polished point
+    must satisfy the rows and bounds (residuals below ``certificate_tolerance``) and every
+    multiplier must have the sign of the bound it sits at. Otherwise ADMM goes on from its
+    iterate with the tolerance divided by 100 (down to ``accurate_tolerance``) and polishes
+    again; at ``accurate_tolerance`` OSQP's own ``solved`` is accepted.
 
     Parameters
     ----------
@@ -268,11 +271,13 @@ class OsqpSolver(QPSolver):
 
     Notes
     -----
-    ``info["status"]`` is ``"optimal"`` for a certified polished solution or an OSQP
-    ``solved`` at ``accurate_tolerance``; OSQP's ``solved inaccurate`` is ``"inaccurate"``
-    (not a success). ``QPSolution.extra`` has ``polished`` (the certificate held) and
-    ``attempts``. Without a warm start the solve starts cold (``x = 0, y = 0``), so the
-    result depends only on the arguments, not on the previous solve.
+    The status is ``"optimal"`` for a certified solution or an OSQP ``solved`` at
+    ``accurate_tolerance``; OSQP's ``solved inaccurate`` is ``"inaccurate"`` (not a success).
+    ``QPSolution.extra`` (copied into the controller's ``info``) has ``certified`` (the point
+    was verified as the optimum: a feasible unconstrained optimum or a verified polish) and
+    ``attempts`` (ADMM runs; 0 when the unconstrained optimum was feasible). The warm start
+    is the primal and dual guess passed in; without one the solve starts cold
+    (``x = 0, y = 0``), so the result depends only on the arguments, not on the last solve.
 
     Examples
     --------
@@ -334,6 +339,13 @@ class OsqpSolver(QPSolver):
         )
         self._x0 = np.zeros(self.n)
         self._y0 = np.zeros(self._rows)
+        # equality rows (constant lower == upper: the dynamics of the sparse form) stay in the
+        # unconstrained problem; its KKT matrix is factorized once
+        self._equality = np.flatnonzero(np.isfinite(row_lower) & (row_lower == row_upper))
+        self._A = A.tocsr()
+        self._kkt = _kkt_solver(H, self._A[self._equality])
+        self._inequality = np.ones(self.m, bool)
+        self._inequality[self._equality] = False
 
     def _start(self, warm: WarmStart | None) -> tuple[FloatArray, FloatArray]:
         if not self.warm_start or warm is None or warm.x is None:
@@ -363,12 +375,52 @@ class OsqpSolver(QPSolver):
         wrong_lower = (y < -tol * y_size) & (z > lower + gap)
         return not bool(np.any(wrong_upper | wrong_lower))
 
+    def _expects_active(self, warm: WarmStart | None) -> bool:
+        if warm is None or warm.active_bounds is None or warm.active_rows is None:
+            return False
+        rows = np.asarray(warm.active_rows)
+        return bool(np.any(warm.active_bounds) or (rows.size and np.any(rows[self._inequality])))
+
+    def _unconstrained(
+        self, f: FloatArray, lower: FloatArray, upper: FloatArray
+    ) -> tuple[FloatArray, FloatArray] | None:
+        # the minimizer with the equality rows only; the QP's solution when it is feasible
+        if self._kkt is None:
+            return None
+        rhs = np.concatenate([-np.asarray(f, float), np.asarray(lower, float)[self._equality]])
+        solution = self._kkt(rhs)
+        if solution is None:
+            return None
+        x = solution[: self.n]
+        tol = self.certificate_tolerance
+        xb = x[self._bounded]
+        if np.any(xb > self._vhi + tol * np.maximum(1.0, np.abs(self._vhi))) or np.any(
+                xb < self._vlo - tol * np.maximum(1.0, np.abs(self._vlo))):
+            return None
+        if self.m:
+            z = self._A @ x
+            if np.any(z > upper + tol * np.maximum(1.0, np.abs(upper))) or np.any(
+                    z < lower - tol * np.maximum(1.0, np.abs(lower))):
+                return None
+        y = np.zeros(self._rows)
+        y[self._bounded.size + self._equality] = solution[self.n :]
+        return x, y
+
     def solve(
         self, f: FloatArray, lower: FloatArray, upper: FloatArray, warm: WarmStart | None = None
     ) -> QPSolution:
+        try:
+            # tried when the warm start expects no active inequality (none after a solve with
+            # active constraints: on long horizons they are active at almost every sample)
+            shortcut = None if self._expects_active(warm) else self._unconstrained(f, lower, upper)
+        except Exception as exc:
+            return _failed(self.n, self.m, self.name, exc)
+        if shortcut is not None:
+            return self._solution(shortcut[0], shortcut[1], "optimal", 0,
+                                  {"certified": True, "attempts": 0})
         lo = np.concatenate([self._vlo, lower])
         hi = np.concatenate([self._vhi, upper])
-        attempts, iterations, polished = 0, 0, False
+        attempts, iterations, certified = 0, 0, False
         try:
             self._solver.update(q=np.asarray(f, float), l=lo, u=hi)
             self._solver.warm_start(*self._start(warm))
@@ -379,8 +431,8 @@ class OsqpSolver(QPSolver):
                 attempts += 1
                 iterations += int(result.info.iter)
                 if str(result.info.status) == "solved":
-                    polished = self._certified(result, lo, hi)
-                    if polished or eps <= self.accurate_tolerance:
+                    certified = self._certified(result, lo, hi)
+                    if certified or eps <= self.accurate_tolerance:
                         break
                     eps = max(eps * 1e-2, self.accurate_tolerance)
                     self._solver.update_settings(eps_abs=eps, eps_rel=eps)
@@ -399,18 +451,50 @@ class OsqpSolver(QPSolver):
                   "primal infeasible": "infeasible",
                   "primal infeasible inaccurate": "infeasible"}.get(text, f"failed: OSQP {text}")
         x = np.asarray(result.x, float) if result.x is not None else np.full(self.n, np.nan)
-        size = len(self._vlo) + self.m
-        y = np.asarray(result.y, float) if result.y is not None else np.zeros(size)
-        y = np.nan_to_num(y)
+        y = np.asarray(result.y, float) if result.y is not None else self._y0
+        return self._solution(x, np.nan_to_num(y), status, iterations,
+                              {"certified": certified, "attempts": attempts})
+
+    def _solution(self, x: FloatArray, y: FloatArray, status: str, iterations: int,
+                  extra: dict[str, Any]) -> QPSolution:
         scale = 1e-7 * max(1.0, float(np.max(np.abs(y))) if y.size else 1.0)
         flags = _flags(y, scale)
+        nb = self._bounded.size
         bounds = np.zeros(self.n, np.int8)
-        bounds[self._bounded] = flags[: self._bounded.size]
+        bounds[self._bounded] = flags[:nb]
         bound_duals = np.zeros(self.n)
-        bound_duals[self._bounded] = y[: self._bounded.size]
-        return QPSolution(x, status, iterations, bounds, flags[self._bounded.size :], self.name,
-                          {"polished": polished, "attempts": attempts}, bound_duals,
-                          y[self._bounded.size :])
+        bound_duals[self._bounded] = y[:nb]
+        return QPSolution(x, status, iterations, bounds, flags[nb:], self.name, extra,
+                          bound_duals, y[nb:].copy())
+
+
+def _kkt_solver(H: FloatArray, E: Any) -> Callable[[FloatArray], FloatArray | None] | None:
+    """A solver of ``[H E'; E 0] [x; y] = rhs`` factorized once, or None when singular."""
+    import scipy.linalg
+    import scipy.sparse as sparse
+    import scipy.sparse.linalg
+
+    if E.shape[0] == 0:
+        try:
+            factor = scipy.linalg.cho_factor(H)
+        except np.linalg.LinAlgError:
+            return None
+        return lambda rhs: scipy.linalg.cho_solve(factor, rhs)
+    kkt = sparse.bmat([[sparse.csc_matrix(H), E.T], [E, None]], format="csc")
+    try:
+        lu = scipy.sparse.linalg.splu(kkt)
+    except RuntimeError:  # exactly singular
+        return None
+
+    def solve(rhs: FloatArray) -> FloatArray | None:
+        solution = lu.solve(rhs)
+        # a nearly singular KKT matrix gives a poor solve: accept only a small residual
+        residual = float(np.max(np.abs(kkt @ solution - rhs)))
+        if not residual <= 1e-9 * max(1.0, float(np.max(np.abs(rhs)))):
+            return None
+        return np.asarray(solution)
+
+    return solve
 
 
 SolverFactory = Callable[[Any], QPSolver]
