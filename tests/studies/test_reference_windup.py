@@ -24,8 +24,11 @@ def test_windup_numbers(result):
     table = result.data["table"]
     a = table.loc["A saturation"]
     # the time-based reference runs away by more than 1 m; the closed loop keeps it < 2 cm
+    # with the first-order law and < 2.5 cm with the second-order one (measured 0.019 and
+    # 0.023: its path speed falls at most at a = 0.3 m/s^2 into a corner, not in one sample)
     assert a.loc["time", "max tracking error [m]"] > 1.0
-    assert a.loc["path velocity", "max tracking error [m]"] < 0.02
+    assert a.loc["path velocity, first order", "max tracking error [m]"] < 0.02
+    assert a.loc["path velocity", "max tracking error [m]"] < 0.025
     assert a.loc["path velocity", "max lead [m]"] <= study.MAXIMUM_LEAD + 0.3 * study.SAMPLE_TIME
     # time-based runs never get within 5 cm; closed loop does, later than the nominal table
     assert math.isinf(a.loc["time", "completion time [s]"])

@@ -378,3 +378,21 @@ def test_rate_change_before_a_corner_stays_within_the_wheel_rate_limit():
     # the first-order law: a cut of 0.25 m/s in one sample; the rate limit acts (0.21 m/s)
     assert np.abs(np.diff(old.u_cmd, axis=0)).max() > 0.2
     assert np.abs(old.u_applied - old.u_cmd).max() > 0.1
+
+
+def test_admissible_path_speed_puts_the_tracking_command_on_the_limits():
+    """Dahl and Nielsen's interval: the tracking command is affine in the path speed, so the
+    largest admissible speed is where the command reaches the polytope's boundary
+    (largest_scaling = 1, (4.45)); 0 when the corrections alone saturate."""
+    plan = fast_plan()
+    ex = TrajectoryExecutor(plan, "path_velocity", sample_time=T)
+    posture = np.array([0.5, -0.02, 0.05])
+    top = ex._admissible_speed(plan, 0.55, posture)
+    assert 0.0 < top < math.inf
+    ref = [0.55, 0.0, 0.0]
+    body = tracking_command(posture, ref, top, 0.0, ex.gains)
+    assert LIMITS.largest_scaling(body) == pytest.approx(1.0, abs=1e-12)
+    below = tracking_command(posture, ref, 0.9 * top, 0.0, ex.gains)
+    assert LIMITS.contains(below) and LIMITS.largest_scaling(below) > 1.0
+    # facing away from the path: the heading correction alone exceeds the omega limit
+    assert ex._admissible_speed(plan, 0.55, [0.5, 0.0, 2.5]) == 0.0

@@ -18,7 +18,10 @@ with the execution modes of :mod:`~constrained_control.trajectory.execution`:
 * ``time + scaling``: the same table, the command scaled into the polytope (4.45) -- the
   robot keeps its direction but the reference still runs away;
 * ``path velocity``: the path velocity controller (Fig 3.2) with the saturation ratio and the
-  lead over the robot's projection fed back;
+  lead over the robot's projection fed back: the second-order law of Dahl and Nielsen (the
+  path acceleration within the plan's, 0.3 m/s^2); ``path velocity, first order`` is the
+  former first-order law (the path speed cut to the saturation ratio in one sample), shown
+  beside it in scenario A;
 * ``path based``: the reference at the robot's projection (Tarn et al.).
 
 Two scenarios: (A) *saturation*: the plan asks 0.3 m/s on the straights, more than the wheels
@@ -69,8 +72,11 @@ WAYPOINTS = ((0.0, 0.0), (2.0, 0.0), (2.0, 1.5), (0.5, 1.5), (0.5, 3.5))
 MAXIMUM_LEAD = 0.1
 TARGET_TOLERANCE = 0.05
 OBSTACLE = Obstacle([1.2, 0.0], 0.1, appears=2.0, clears=10.0)
-RUNS = {"time": ("time", False), "time + scaling": ("time", True),
-        "path velocity": ("path_velocity", True), "path based": ("path_based", True)}
+RUNS = {"time": ("time", False, "second_order"), "time + scaling": ("time", True, "second_order"),
+        "path velocity": ("path_velocity", True, "second_order"),
+        "path based": ("path_based", True, "second_order"),
+        "path velocity, first order": ("path_velocity", True, "first_order")}
+"""Execution modes of scenario A: ``name -> (execution, scaling, path_speed_law)``."""
 
 
 def saturation_plan() -> Plan:
@@ -84,7 +90,8 @@ def obstacle_plan() -> Plan:
 
 
 def run_mode(plan: Plan, execution: str, scaling: bool = True, duration: float = 60.0,
-             obstacles: tuple[Obstacle, ...] = ()) -> dict[str, Any]:
+             obstacles: tuple[Obstacle, ...] = (),
+             path_speed_law: str = "second_order") -> dict[str, Any]:
     """Simulate one execution mode and measure it.
 
     Returns
@@ -96,7 +103,8 @@ def run_mode(plan: Plan, execution: str, scaling: bool = True, duration: float =
     """
     executor = TrajectoryExecutor(plan, execution, scaling=scaling, maximum_lead=MAXIMUM_LEAD,
                                   obstacles=obstacles, sample_time=SAMPLE_TIME,
-                                  handover_distance=TARGET_TOLERANCE)
+                                  handover_distance=TARGET_TOLERANCE,
+                                  path_speed_law=path_speed_law)
     scenario = Scenario(duration, reference=0.0, initial_state=[0.0, 0.0, 0.0])
     traj = simulate(wheel_unicycle_plant(SAMPLE_TIME, WHEEL_BASE), executor,
                     Actuator(-WHEEL_LIMIT, WHEEL_LIMIT, size=2), scenario)
@@ -125,6 +133,15 @@ def _first_straight_speed(run: dict[str, Any], start: float, stop: float) -> flo
     return float(np.mean(np.asarray(traj.info["speed"])[window]))
 
 
+def _largest_speed_step(run: dict[str, Any]) -> float:
+    """Largest change of the path speed ``sdot`` between samples while following [m/s]."""
+    traj = run["trajectory"]
+    mode = np.array([str(m) for m in traj.info["mode"]])
+    speed = np.asarray(traj.info["speed"], dtype=float)
+    following = (mode[1:] == "follow") & (mode[:-1] == "follow")
+    return float(np.abs(np.diff(speed))[following].max())
+
+
 def _verdict(condition: bool) -> str:
     return "yes" if condition else "no"
 
@@ -133,7 +150,8 @@ def measure(quick: bool = False) -> tuple[dict[str, float | str], dict[str, Any]
     """The study's numbers (``quantity -> value``) and its runs (plans and measured runs)."""
     duration = 60.0  # the runs are cheap (about 2 s for all): quick mode is the full study
     plan_a, plan_b = saturation_plan(), obstacle_plan()
-    runs_a = {name: run_mode(plan_a, e, s, duration) for name, (e, s) in RUNS.items()}
+    runs_a = {name: run_mode(plan_a, e, s, duration, path_speed_law=law)
+              for name, (e, s, law) in RUNS.items()}
     runs_b = {name: run_mode(plan_b, RUNS[name][0], RUNS[name][1], duration, (OBSTACLE,))
               for name in ("time", "path velocity")}
 
@@ -177,6 +195,15 @@ def measure(quick: bool = False) -> tuple[dict[str, float | str], dict[str, Any]
     ours["time-based lead growth rate on the first straight [m/s]"] = growth
     ours["path velocity controller: path speed on the first straight [m/s]"] = (
         _first_straight_speed(pvc_a, 3.0, 6.0))
+    # the second-order law (Dahl and Nielsen): the path acceleration stays within the plan's
+    steps = {name: _largest_speed_step(runs_a[name])
+             for name in ("path velocity", "path based", "path velocity, first order")}
+    acceleration_step = plan_a.profile.criteria.acceleration * SAMPLE_TIME
+    ours["second-order path velocity controller: the path speed changes by at most a T per "
+         "sample"] = _verdict(max(steps["path velocity"], steps["path based"])
+                              <= acceleration_step + 1e-12)
+    for name, step in steps.items():
+        ours[f"A {name}: largest path-speed change per sample [m/s]"] = step
     for name, r in runs_a.items():
         ours[f"A {name}: max tracking error [m]"] = float(r["errors"].max())
         ours[f"A {name}: path deviation [m]"] = float(r["deviation"])

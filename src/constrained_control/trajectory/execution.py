@@ -626,7 +626,8 @@ class TrajectoryExecutor(Controller):
             position, offset = self._path_based(position, offset, projection, since >= period,
                                                 period)
             position, speed, acceleration, target_speed = self._second_order(
-                plan, position, speed, target_speed, projection, lowest, since, period)
+                plan, position, speed, target_speed, projection, lowest, since, period,
+                self._admissible_speed(plan, position, posture))
         elif mode == "follow":
             a = plan.profile.criteria.acceleration
             if since >= period:
@@ -691,16 +692,40 @@ class TrajectoryExecutor(Controller):
         half = 0.5 * self.maximum_lead
         return min(1.0, max(0.0, (self.maximum_lead - lead) / half))
 
+    def _admissible_speed(self, plan: Plan, position: float, posture: FloatArray) -> float:
+        """Largest path speed whose tracking command stays inside the polytope (Dahl-Nielsen).
+
+        The tracking law is affine in the feed-forward speed, ``(v, omega) = c0 + sdot c1``
+        (errors frozen over the sample), so the limits ``P u <= q`` give an interval of
+        admissible ``sdot``; its upper end is returned (0 when the corrections alone already
+        saturate: the reference waits for the robot). Infinite with another motion
+        controller or without scaling (there the measured saturation is the feedback).
+        """
+        if self.motion != "tracking" or not self.scaling or self.polytope is None:
+            return math.inf
+        path = plan.path
+        ref = np.array([*path.point(position), path.heading(position)])
+        c0 = tracking_command(posture, ref, 0.0, 0.0, self.gains)
+        c1 = tracking_command(posture, ref, 1.0, 0.0, self.gains) - c0
+        slack = self.polytope.q - self.polytope.P @ c0
+        rate = self.polytope.P @ c1
+        if np.any(slack < 0.0):
+            return 0.0
+        rising = rate > 1e-12
+        return float(np.min(slack[rising] / rate[rising])) if np.any(rising) else math.inf
+
     def _second_order(self, plan: Plan, position: float, speed: float, cap: float,
                       projection: float, lowest: float, since: int,
-                      period: int) -> tuple[float, float, float, float]:
+                      period: int,
+                      admissible: float = math.inf) -> tuple[float, float, float, float]:
         """One sample of the second-order path velocity controller (Dahl and Nielsen 1990).
 
         The path acceleration ``w`` (constant over the sample, ``(s, sdot)`` integrated
         exactly) is the one that lands on the goal speed at the next sample,
-        ``sdot + T w = g(s + T sdot + T^2 w / 2)`` with ``g(s) = min(v_n(s) phi, cap)``,
-        within ``[-a, a]`` (and ``sdot >= 0``). The cap (saturation feedback) is revised
-        every ``period`` samples. Returns ``(s, sdot, w, cap)``.
+        ``sdot + T w = g(s + T sdot + T^2 w / 2)`` with
+        ``g(s) = min(v_n(s) phi, cap, admissible)``, within ``[-a, a]`` (and ``sdot >= 0``).
+        The cap (saturation feedback) is revised every ``period`` samples.
+        Returns ``(s, sdot, w, cap)``.
         """
         dt = self.sample_time
         profile = plan.profile
@@ -712,7 +737,7 @@ class TrajectoryExecutor(Controller):
 
         def miss(w: float) -> float:  # increasing in w (|d g/ds| T / 2 < 1 on every piece)
             ahead = position + dt * speed + 0.5 * dt * dt * w
-            return speed + dt * w - min(profile.speed(ahead) * phi, cap)
+            return speed + dt * w - min(profile.speed(ahead) * phi, cap, admissible)
 
         low, high = max(-a, -speed / dt), a
         if miss(high) <= 0.0:
