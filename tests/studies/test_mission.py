@@ -21,7 +21,8 @@ def test_every_check_holds_quick():
     frame = result.compare()
     assert len(frame) == len(load_reference("mission")["checks"])
     assert frame["holds"].all(), frame.loc[~frame["holds"], ["quantity", "thesis", "ours"]]
-    assert set(result.figures) == {"path", "velocities", "events", "posture_error"}
+    assert set(result.figures) == {"path", "velocities", "events", "posture_error", "handover"}
+    assert len(result.figures["handover"].axes[0].lines) == 5  # 2 wheels x 2 runs + the switch
 
 
 def test_events_in_order_and_plan_kept(flown):

@@ -396,3 +396,22 @@ def test_admissible_path_speed_puts_the_tracking_command_on_the_limits():
     assert LIMITS.contains(below) and LIMITS.largest_scaling(below) > 1.0
     # facing away from the path: the heading correction alone exceeds the omega limit
     assert ex._admissible_speed(plan, 0.55, [0.5, 0.0, 2.5]) == 0.0
+
+
+def test_with_plan_from_outside_takes_over_at_the_applied_input():
+    """The planner interrupting the executor (with_plan) with the posture and the applied
+    input: the output on the new plan at that posture is the applied input (2.82)."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
+    ex = TrajectoryExecutor(plan, "path_velocity", motion="receding_horizon", sample_time=T)
+    traj = run(ex, 4.0)
+    state = ex.initial_state([0.0], traj.x[0])
+    for j in range(60):
+        state = ex.update(state, [0.0], traj.x[j], traj.u_applied[j])
+    y, u = traj.x[60], ex.output(state, [0.0], traj.x[60])
+    new = gen.replan(plan, state.position, state.speed, [[2.0, 1.0]])
+    switched = ex.with_plan(state, new, y, u)
+    assert switched.plan is new and switched.event == "replan"
+    np.testing.assert_allclose(ex.output(switched, [0.0], y), u, atol=1e-12)
+    plain = ex.with_plan(state, new, y)  # without the applied input: the new command as is
+    assert np.abs(ex.output(plain, [0.0], y) - u).max() > 0.01

@@ -71,7 +71,7 @@ CAMERA_RATE = RateChange(28.0, CAMERA_PERIOD)  # encoder to camera rate, on the 
 ERRORS = SystematicErrors(scaling=1.0, right=1.01, wheel_base=0.985)
 GOAL_TOLERANCE = 0.01
 HEADING_TOLERANCE = 0.02
-DURATION = 45.0
+DURATION = 50.0
 TRANSFER_TIME = 0.5  # s: the fading of the bumpless transfers (2.82)
 FINAL_HEADING = 0.1  # rad: the target posture is turned against the last straight (docking)
 
@@ -242,11 +242,11 @@ def run(quick: bool = False) -> StudyResult:
     return StudyResult.from_reference(
         "mission", ours,
         tables=[Table("Mission numbers per camera-noise seed", table.round(4))],
-        figures=_figures(runs[0]), notes=notes, data={"table": table},
+        figures=_figures(runs[0], twin), notes=notes, data={"table": table},
     )
 
 
-def _figures(run: dict[str, Any]) -> dict[str, Any]:
+def _figures(run: dict[str, Any], twin: dict[str, Any]) -> dict[str, Any]:
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle
 
@@ -326,4 +326,21 @@ def _figures(run: dict[str, Any]) -> dict[str, Any]:
     axes[1].legend(fontsize=7)
     fig.tight_layout()
     figures["posture_error"] = fig
+
+    fig = Figure(figsize=(9, 3.5))
+    ax = fig.subplots()
+    for r, style, label in ((run, "-", "with the transfer (2.82)"),
+                            (twin, "--", "without (twin)")):
+        t, ev = r["trajectory"].t, [str(e) for e in r["trajectory"].info["event"]]
+        wheels, _ = wheel_velocities(r)
+        k = ev.index("goal") + 1 if "goal" in ev else len(ev) // 2
+        window = slice(max(k - 25, 0), k + 100)
+        ax.plot(t[window] - t[k], wheels[window, 0], style, color="C0", label=f"v_r, {label}")
+        ax.plot(t[window] - t[k], wheels[window, 1], style, color="C1", label=f"v_l, {label}")
+    ax.axvline(0.0, color="gray", lw=0.8)
+    ax.set(xlabel="Time from the hand-over [s]", ylabel="commanded wheel velocity [m/s]",
+           title="Hand-over to posture stabilization (3.3.1)")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    figures["handover"] = fig
     return figures

@@ -13,21 +13,40 @@ saturation feedback of Figs 3.2 and 3.4. Three ways to advance the path paramete
     The traditional scheme (Fig 3.3): ``s = s_n(t)``, the time-based schedule of the plan. The
     executor cannot see the saturation; the reference "winds up" ahead of the robot.
 ``"path_velocity"``
-    The path velocity controller (Fig 3.2; Dahl and Nielsen 1990, DETAILS 4): the path speed
-    ``sdot`` follows the profile ``v_n(s)`` with the plan's acceleration while nothing saturates
-    and is multiplied by the saturation ratio ``sigma < 1`` when something does::
+    The path velocity controller (Fig 3.2; Dahl and Nielsen 1990, DETAILS 4), by default
+    (``path_speed_law="second_order"``) as Dahl and Nielsen describe it: the path parameter
+    has second-order dynamics ``sddot = w``, and ``w`` is bounded by what the actuators
+    allow. Each sample, with ``w`` constant over it and ``(s, sdot)`` integrated exactly::
 
-        sigma = gamma * min_i (u_applied,i / u_cmd,i)         gamma: velocity scaling (4.45)
-        sdot(k+1) = min( v_n(s) phi(lead),  sdot(k) + a dt  if sigma = 1,  sigma sdot(k) else )
-        s(k+1) = s(k) + dt sdot(k+1)
+        sdot(k+1) = sdot(k) + T w,   s(k+1) = s(k) + T (sdot(k) + sdot(k+1)) / 2
+        w: sdot(k+1) = min( v_n(s(k+1)) phi(lead),  cap,  sdot_adm ),  within [-a, a]
 
-    ``phi`` is the measurement feedback of Fig 3.2: 1 while the reference leads the robot's
-    projection onto the path by less than half of ``maximum_lead``, falling linearly to 0 at
-    ``maximum_lead``, so the reference cannot run away from the robot.
+    i.e. the constant path acceleration that lands on the goal speed at the next sample,
+    within the plan's acceleration ``a``. Without saturation the goal is the profile, and
+    since every piece of ``v_n`` has ``v_n^2`` linear in ``s``, ``sdot = v_n(s)`` at every
+    sample: the plan's time law (tested to 4e-14). The saturation feedback of Fig 3.2 acts
+    through ``cap = sigma sdot`` (revised every ``period`` samples) with the measured ratio
+    ``sigma = gamma min_i(u_applied,i / u_cmd,i)`` (``gamma``: velocity scaling (4.45)), and
+    through Dahl and Nielsen's admissible interval: the tracking law is affine in ``sdot``, so
+    the limits ``P u <= q`` give the largest admissible ``sdot_adm`` (errors frozen over the
+    sample; 0 when the corrections alone saturate: the reference waits). ``phi`` is the
+    measurement feedback: 1 while the reference leads the robot's projection onto the path by
+    less than half of ``maximum_lead``, falling linearly to 0 at ``maximum_lead``, so the
+    reference cannot run away from the robot. The path speed never changes by more than
+    ``a T`` per sample (no cut in one sample, whatever the revision period).
+
+    ``path_speed_law="first_order"`` is the former law: ``sdot(k+1) = min(v_n(s) phi,
+    sdot(k) + a T if sigma = 1 else sigma sdot(k))``, ``s(k+1) = s(k) + T sdot(k+1)``; it
+    cuts the path speed to ``sigma sdot`` in one sample (with a slow revision period, to the
+    lowest ratio of the whole period).
 ``"path_based"``
     Tarn et al. (1994, 1996): the reference is the point of the path at the robot's own
     progress, ``s = projection`` at each revision (propagated with ``sdot`` in between); the
     trajectory "waits for the robot". The feed-forward speed follows the same rule as above.
+    With the second-order law the reference is never left behind the robot's projection
+    between revisions (a reference behind would brake the robot), and at a slow revision
+    period the re-measured reference takes over by a fading transfer state (2.82)
+    (:class:`~constrained_control.awbt.bumpless.FadingTransfer`) instead of a jump.
 
 With ``scaling`` on, the motion command ``(v, omega)`` is scaled into the velocity polytope
 (4.45), so the commanded wheel velocities stay inside the limits and the robot keeps its
@@ -40,13 +59,24 @@ parameter when the obstacle has gone, without re-planning; the end of the path h
 posture stabilization (Morin and Samson, Section 4.4) or stops ("mission accomplished"); a
 scheduled :class:`Replan` asks the generator for a new plan that starts at the current
 reference and speed; a :class:`RateChange` changes the execution's update period (encoder to
-camera). The bumpless transfers of 3.3.1 are: the new plan starts where the old reference is,
-at its speed; the hand-over to posture stabilization happens once the path reference has come
-to rest at the target, through the bumpless-transfer machinery of
-:mod:`~constrained_control.awbt.bumpless` (the adapter
-:mod:`~constrained_control.trajectory.transfer`: the posture controller runs latent on the
-applied input and takes over from it, the difference fading out); the path parameter is
-propagated in physical time, so a change of the update period does not change the path speed.
+camera). The bumpless transfers of 3.3.1 all go through
+:mod:`~constrained_control.awbt.bumpless`:
+
+- **old trajectory to new** (no stop): the new plan starts where the old reference is, at its
+  speed and heading, and the new plan's command takes over by initial conditions (2.82): a
+  fading transfer state ``d = u_A - u_new`` is added to it
+  (:class:`~constrained_control.awbt.bumpless.FadingTransfer`), so at the switch it equals the
+  applied, old path's command (tested to 1e-12), and the difference fades with
+  ``transfer_time`` (it matters when the motion controller has a state: the receding-horizon
+  follower chain starts afresh on the new path);
+- **path following to posture stabilization**: once the path reference has come to rest at
+  the target, through the adapter :mod:`~constrained_control.trajectory.transfer` (the
+  posture controller runs latent on the applied input and takes over from it, the difference
+  fading out);
+- **encoder to camera rate**: the path parameter is propagated in physical time, so a change
+  of the update period does not change the path speed; the second-order law keeps the path
+  acceleration within ``a`` between slow revisions, and the path-based reference re-measured
+  at each slow revision takes over by the fading transfer state (above).
 
 Examples
 --------
@@ -296,10 +326,12 @@ class TrajectoryExecutor(Controller):
         Posture stabilization at the target after the path; its period must be a multiple of
         ``sample_time``. None: stop at the end of the path.
     transfer_time : float or None
-        Time constant [s] with which the difference between the path follower's last command
-        and the posture controller's fades after the hand-over (bumpless transfer by initial
-        conditions, :mod:`~constrained_control.trajectory.transfer`); None: no transfer (the
-        posture controller's first command is applied as it is).
+        Time constant [s] with which a difference fades after a bumpless transfer by initial
+        conditions (2.82): after the hand-over between the path follower's last command and
+        the posture controller's (:mod:`~constrained_control.trajectory.transfer`), after a
+        re-planning between the old and the new plan's commands, and (path-based, slow
+        revision period) between the propagated and the re-measured reference. None: no
+        transfer (the new command or reference is applied as it is).
     handover_distance : float
         Distance to the target at which the executor hands over at the end of the path [m].
     heading_tolerance : float
@@ -307,6 +339,9 @@ class TrajectoryExecutor(Controller):
         tolerance is the plan's ``goal_tolerance``).
     projection_window : float
         Arc-length window of the local projection [m].
+    path_speed_law : str
+        ``"second_order"`` (Dahl and Nielsen's path velocity controller, the default) or
+        ``"first_order"`` (the former law); see the module docstring.
 
     Examples
     --------
@@ -579,7 +614,7 @@ class TrajectoryExecutor(Controller):
         if k1 in self.replans and mode in ("follow", "pause", "avoid") and self.generator:
             e = self.replans[k1]
             plan = self.generator.replan(plan, position, speed, e.waypoints, e.final_heading)
-            switched = self._switched(state, plan, posture, speed, projection, motion)
+            switched = self._switched(state, plan, posture, speed)
             position, projection, motion = (switched.position, switched.projection,
                                             switched.motion)
             elapsed, event = 0.0, "replan"
@@ -756,21 +791,37 @@ class TrajectoryExecutor(Controller):
         new_position = position + 0.5 * dt * (speed + new_speed)  # exact for constant w
         return min(plan.path.length, new_position), new_speed, w, cap
 
-    def _switched(self, state: ExecutorState, plan: Plan, posture: FloatArray, speed: float,
-                  projection: float, motion: Any) -> ExecutorState:
+    def _switched(self, state: ExecutorState, plan: Plan, posture: FloatArray,
+                  speed: float) -> ExecutorState:
         """The executor's state on a new ``plan`` at the switch (before the transfer state)."""
         projection = plan.path.project(posture, 0.0, self.projection_window)
         position = projection if self.execution == "path_based" else 0.0
         return replace(state, plan=plan, position=position, speed=speed, projection=projection,
                        motion=self._motion_start(plan, posture), transfer=None, mode="follow")
 
-    def with_plan(self, state: ExecutorState, plan: Plan) -> ExecutorState:
+    def with_plan(self, state: ExecutorState, plan: Plan, posture: Any = None,
+                  applied: Any = None) -> ExecutorState:
         """Hand the executor a new plan from outside (the planner interrupting it), keeping the
         path speed: the new plan should start at the current reference (see
-        :meth:`TrajectoryGenerator.replan`)."""
+        :meth:`TrajectoryGenerator.replan`).
+
+        With the robot's ``posture`` and the last ``applied`` input (and a ``transfer_time``)
+        the new plan's command takes over by the fading transfer state (2.82), as for a
+        scheduled :class:`Replan`: ``output`` at ``posture`` then equals ``applied``.
+        """
         if not isinstance(plan, Plan):
             raise ArgumentTypeError("plan", "a Plan", plan)
-        start = self.reference(state)[:3]
-        return replace(state, plan=plan, position=0.0, elapsed=0.0, event="replan",
-                       goal=self._goal_start(plan, [0.0], start),
-                       motion=self._motion_start(plan, start))
+        if posture is None:
+            start = self.reference(state)[:3]
+            return replace(state, plan=plan, position=0.0, elapsed=0.0, event="replan",
+                           goal=self._goal_start(plan, [0.0], start),
+                           motion=self._motion_start(plan, start), transfer=None,
+                           reference_offset=0.0)
+        y = self._measurement(posture)
+        switched = replace(self._switched(state, plan, y, state.speed),
+                           elapsed=0.0, event="replan", reference_offset=0.0,
+                           goal=self._goal_start(plan, [0.0], y))
+        if applied is None or self.fading is None or state.mode != "follow":
+            return switched
+        d = self.fading.start(self._input(applied), self._command(switched, y)[0])  # (2.82)
+        return replace(switched, transfer=d)
