@@ -238,7 +238,7 @@ def test_handover_to_posture_stabilization_is_bumpless():
     np.testing.assert_allclose(traj.u_cmd[k], controller.output(state, [0.0], traj.x[k, :3]),
                                atol=1e-12)
     jump = np.abs(traj.u_cmd[k] - before).max()
-    assert jump < 0.01  # measured 0.0016 m/s (0.077 without the transfer, below)
+    assert jump < 0.01  # measured 0.0011 m/s (0.063 without the transfer, below)
     assert np.abs(np.diff(traj.u_cmd[k - 1:k + 50], axis=0)).max() < 0.01  # d fades, no bump
     final = ex._goal_error(plan, traj.x[-1])
     assert math.hypot(final[0], final[1]) < 0.02 and abs(final[2]) < 0.05
@@ -248,7 +248,7 @@ def test_handover_to_posture_stabilization_is_bumpless():
 def test_handover_without_the_transfer_bumps():
     """Companion: without the transfer state the posture controller's first command is applied
     as it is; the jump is the difference of the two controllers' commands, bounded by their sum
-    and here 0.077 m/s (still below the 0.1 m/s bound because the path command has decayed)."""
+    and here 0.063 m/s (still below the 0.1 m/s bound because the path command has decayed)."""
     ex, plan, posture, traj, k = handover_run(None)
     before = traj.u_cmd[k - 1]
     error = ex._goal_error(plan, traj.x[k])

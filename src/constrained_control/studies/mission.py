@@ -14,8 +14,9 @@ quantization) whose odometry is off by a few per mille (``gamma_r = 1.01``,
    ``gamma_r, gamma_b`` on the way; wheel commands become encoder pulse rates with the
    calibrated gains;
 3. **obstacle** on the second straight for 6 s: the execution pauses and resumes the same plan;
-   **rate change** on the last straight (28 s): from then on the execution revises the path
-   speed only at the camera fixes (every 25 samples) instead of at every encoder sample;
+   **rate change** at 28 s, just before the last corner: from then on the execution revises
+   the path speed and re-measures the path-based reference only at the camera fixes (every 25
+   samples) instead of at every encoder sample;
 4. **goal**: the target posture is turned by 0.1 rad against the last straight, so the path
    follower alone does not reach it; posture stabilization (Morin and Samson, (4.72)) takes
    over at the end of the path through the bumpless-transfer machinery (latent on the applied
@@ -67,7 +68,7 @@ ANGULAR_LIMIT = 0.5
 CAMERA_PERIOD = 25  # samples: one fix per second
 WAYPOINTS = ((0.0, 0.0), (1.5, 0.0), (1.5, 1.2), (0.3, 1.2), (0.3, 2.2), (1.5, 2.2))
 OBSTACLE = Obstacle([1.5, 0.7], 0.1, appears=6.0, clears=12.0)
-CAMERA_RATE = RateChange(28.0, CAMERA_PERIOD)  # encoder to camera rate, on the last straight
+CAMERA_RATE = RateChange(28.0, CAMERA_PERIOD)  # encoder to camera rate, before the last corner
 ERRORS = SystematicErrors(scaling=1.0, right=1.01, wheel_base=0.985)
 GOAL_TOLERANCE = 0.01
 HEADING_TOLERANCE = 0.02
