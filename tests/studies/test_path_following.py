@@ -9,9 +9,13 @@ from constrained_control.studies import path_following as study
 def test_quick_study_against_the_thesis():
     result = study.run(quick=True)
     frame = result.compare().set_index("quantity")
-    for quantity in ("Fig 4.13 time to x = 1, unconstrained [s]",
-                     "Fig 4.13 time to x = 1, constrained [s]",
-                     "Fig 4.13 same xy path with and without constraints",
-                     "Fig 4.14 early break-off from (-0.5, 0.5, 0): switch within 0.2 s",
-                     "Fig 4.15 scaled velocities inside the constraints"):
-        assert frame.loc[quantity, "holds"], quantity
+    # every check of the reference holds (Fig 4.16 since the corner estimate counts the
+    # predictor's samples and the weights were recalibrated)
+    assert frame["holds"].all(), frame.loc[~frame["holds"].astype(bool), "ours"].to_dict()
+    assert frame.loc["Fig 4.16 largest overshoot over the turns [m]", "ours"] < 0.05
+    # the nonlinear RH controller takes the 90 and 150 degree turns: every solve converged,
+    # the commands inside the limits, the overshoot within "hardly any" as well
+    nonlinear = next(t.frame for t in result.tables if t.caption.startswith("Nonlinear"))
+    assert (nonlinear["solves not converged"] == 0).all()
+    assert nonlinear["inside the constraints"].all()
+    assert (nonlinear["overshoot [m]"] < 0.05).all()
