@@ -26,7 +26,7 @@ Each contestant is run ``--repeat`` times (default 3) and the per-step minimum i
 that preemption spikes of the shared machine do not dominate the percentiles.
 
 Run: python benchmarks/bench_mpc.py [--json out.json] [--quick] [--repeat 3]
-[--horizons 25 50 100 200 400] [--horizons-only]
+[--horizons 25 50 100 200 400] [--condensed-max 400] [--horizons-only]
 (``--quick``: 150 s of the experiment and fewer do-mpc steps; ``--horizons-only``: only the
 horizon scaling, whose entries then replace those of an existing ``--json`` file.)
 """
@@ -257,16 +257,22 @@ def bench_do_mpc(timed: Timed, steps: int) -> tuple[list[float], float, list[boo
     return times, worst, active
 
 
-def horizon_scaling(horizons: Any, repeat: int) -> list[dict[str, Any]]:
-    """Median step of our controller with each backend for each N2 (first 150 s)."""
+def horizon_scaling(horizons: Any, repeat: int, condensed_max: int = 400
+                    ) -> list[dict[str, Any]]:
+    """Median step of our controller with each backend for each N2 (first 150 s).
+
+    OSQP on the condensed QP (dense rows and Hessian) is not run beyond ``condensed_max``.
+    """
     entries = []
-    labels = {"osqp": "ours with osqp (condensed)", "osqp-sparse": "ours with osqp (sparse)"}
     for horizon in horizons:
+        labels = {"osqp": "ours with osqp (condensed)", "osqp-sparse": "ours with osqp (sparse)"}
+        if horizon > condensed_max:
+            del labels["osqp"]
         medians: dict[str, float] = {}
         iterations: dict[str, float] = {}
         agreement: dict[str, float] = {}
         reference = None
-        for solver in ("daqp", "osqp", "osqp-sparse"):
+        for solver in ("daqp", *labels):
             runs = [run_ours(True, solver, horizon) for _ in range(repeat)]
             medians[solver] = float(np.median(np.min([run.times for run in runs], axis=0)))
             applied = np.array([rec["u"] for rec in runs[0].records])
@@ -301,12 +307,14 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs per contestant")
     parser.add_argument("--horizons", type=int, nargs="+", default=[25, 50, 100, 200, 400],
                         help="N2 values of the horizon scaling")
+    parser.add_argument("--condensed-max", type=int, default=400,
+                        help="largest N2 run with OSQP on the condensed QP")
     parser.add_argument("--horizons-only", action="store_true",
                         help="only the horizon scaling (replaces its entries in --json)")
     args = parser.parse_args()
     repeat = max(1, args.repeat)
     if args.horizons_only:
-        scaling = horizon_scaling(args.horizons, repeat)
+        scaling = horizon_scaling(args.horizons, repeat, args.condensed_max)
         if args.json:
             try:
                 with open(args.json, encoding="utf-8") as handle:
@@ -352,7 +360,7 @@ def main() -> None:
                     + ", ".join(f"{k} {v:.1e}" for k, v in agreement.items())
                     + "; do-mpc on a subsample of the steps",
         })
-    entries += horizon_scaling(args.horizons, repeat)
+    entries += horizon_scaling(args.horizons, repeat, args.condensed_max)
     print(f"{'':24s}{'median':>12s}{'p99':>12s}{'mean active':>14s}")
     for name, values in results.items():
         print(f"{name:24s}{values['median']:12.2e}{values['p99']:12.2e}"
