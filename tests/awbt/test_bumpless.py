@@ -202,3 +202,28 @@ def test_tracking_loop_and_switcher_pass_the_conformance_battery() -> None:
                                       schedule=[(0.05, 1), (0.12, 0)]), [1.0], [0.2], [0.5])
     check_controller(lambda: Switcher([PIDController(SLOW), BackCalculationPID(FAST)],
                                       schedule=[(0.1, 1)]), [1.0], [0.2], [0.5])
+
+
+def test_fading_transfer_is_the_first_order_case_of_2_82() -> None:
+    """FadingTransfer (additive): its state at the switch is (2.82) for F = lambda, G = 0,
+    H = 1, J = 1 (history_matrices gives H_cal = 1, J_cal = 1), i.e. d = u_A - u_L, so
+    u_L + d = u_A exactly; then d(k) = lambda^k d(0), lambda = exp(-T / transfer_time)."""
+    from constrained_control.awbt.bumpless import FadingTransfer
+
+    transfer = FadingTransfer(sample_time=0.04, transfer_time=0.5)
+    lam = np.exp(-0.04 / 0.5)
+    assert transfer.decay == pytest.approx(lam, rel=1e-15)
+    H_cal, J_cal = history_matrices([[lam]], [[0.0]], [[1.0]], [[1.0]])
+    np.testing.assert_array_equal(H_cal, [[1.0]])
+    np.testing.assert_array_equal(J_cal, [[1.0]])
+    rng = np.random.default_rng(3)
+    applied, latent = rng.normal(size=3), rng.normal(size=3)
+    d = transfer.start(applied, latent)
+    np.testing.assert_allclose(latent + d, applied, atol=1e-15)
+    for k in range(1, 4):
+        d = transfer.fade(d)
+        np.testing.assert_allclose(d, lam**k * (applied - latent), rtol=1e-13)
+    with pytest.raises(InvalidArgumentError, match="transfer_time"):
+        FadingTransfer(0.04, 0.0)
+    with pytest.raises(DimensionError, match="latent_output"):
+        transfer.start([1.0, 2.0], [1.0])
