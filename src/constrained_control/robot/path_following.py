@@ -306,7 +306,7 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         (7.54 s, 9.52 s) and "hardly any overshooting" in the turns of Fig 4.16 (under 3 cm up
         to 150 degrees). The printed values make the robot loop (9.8 s); DETAILS 5.4's
         ``lambda = 0.0075``, ``rho = 0.02`` gives 7.58 s and 9.21 s but an underdamped heading
-        (10 cm overshoot at 150 degrees).
+        (7.7 cm overshoot at 150 degrees).
     heading_weight : float
         ``rho``, the heading entry of ``Q`` (0.08, see ``input_weight``).
     scheduling : bool

@@ -15,8 +15,9 @@ Reconstructions (DETAILS 5.4; the thesis lost them):
   lost; the printed values make the robot loop, 9.8 s instead of 7.6 s). They are calibrated to
   the thesis's three statements: 7.6 s and 9.56 s in Fig 4.13 and "hardly any overshooting" in
   Fig 4.16. DETAILS 5.4's ``lambda = 0.0075``, ``rho = 0.02`` gives 7.58 s and 9.21 s but an
-  underdamped heading (10.5 cm overshoot at 150 degrees); it is kept in the Fig 4.16 table as
-  the sensitivity to the guess. The distance feedback is scheduled by ``sin(theta_e)/theta_e``;
+  underdamped heading (7.7 cm overshoot at 150 degrees; 10.5 cm with the corner timed by the
+  scaled velocities); it is kept in the Fig 4.16 table as the sensitivity to the guess. The
+  distance feedback is scheduled by ``sin(theta_e)/theta_e``;
 * the corner estimate (4.69) as the first predicted crossing of the interior bisector, with the
   previous sample's plan predicted at ``v_des`` like the gain's predictor (4.54)
   (``corner_timing="arc_length"``); predicting it with the scaled velocities
