@@ -204,7 +204,8 @@ def run(quick: bool = False) -> StudyResult:
                              {"input_weight": 0.0075, "heading_weight": 0.02}),
                             ("overshoot, DETAILS weights, time-indexed corner [m]",
                              {"input_weight": 0.0075, "heading_weight": 0.02,
-                              "corner_timing": "time"})):
+                              "corner_timing": "time"}),
+                            ("overshoot, time-indexed corner [m]", {"corner_timing": "time"})):
         table_turn[label] = [
             turn_metrics(runs_turn[deg][0],
                          follow(runs_turn[deg][0], (-1.0, 0.0, 0.0), 18.0, **settings))[
