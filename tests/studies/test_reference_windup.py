@@ -50,6 +50,23 @@ def test_lead_grows_at_the_speed_mismatch():
 
 def test_figures_present(result):
     assert set(result.figures) == {"paths", "tracking_error", "wheel_velocities",
-                                   "path_parameter", "obstacle"}
+                                   "path_parameter", "path_speed", "obstacle"}
+    assert all(len(ax.lines) == 4 for ax in result.figures["path_speed"].axes)  # 2 laws,
+    # the profile and the wheel limit, over the whole run and on the first straight
     axes = result.figures["wheel_velocities"].axes
     assert len(axes) == 2 and all(len(ax.lines) >= 5 for ax in axes)  # 3 signals + 2 limits
+
+
+def test_second_order_pvc_holds_the_wheel_limit_without_chattering(result):
+    """At the wheel limit on the first straight (3-6 s) the second-order law's path speed stays
+    within 1e-4 of 0.25 m/s (its admissible speed: the tracking command on the limits), while
+    the first-order law chatters by a T = 0.012 m/s steps between about 0.244 and 0.256."""
+    runs = result.data["runs_a"]
+    windows = {}
+    for name in ("path velocity", "path velocity, first order"):
+        traj = runs[name]["trajectory"]
+        window = (traj.t > 3.0) & (traj.t < 6.0)
+        windows[name] = np.asarray(traj.info["speed"])[window]
+    smooth, chatter = windows["path velocity"], windows["path velocity, first order"]
+    assert np.abs(smooth - study.WHEEL_LIMIT).max() < 1e-4
+    assert np.ptp(chatter) > 0.01 and np.abs(np.diff(chatter)).max() > 0.01

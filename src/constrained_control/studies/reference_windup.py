@@ -240,7 +240,7 @@ def run(quick: bool = False) -> StudyResult:
         figures=_figures(plan_a, runs_a, plan_b, runs_b),
         notes=[f"Scenario A nominal duration {plan_a.nominal_duration:.2f} s; scenario B "
                f"{plan_b.nominal_duration:.2f} s plus the obstacle."],
-        data={"table": table},
+        data={"table": table, "runs_a": runs_a},
     )
     return result
 
@@ -303,6 +303,24 @@ def _figures(plan_a: Plan, runs_a: dict[str, Any], plan_b: Plan,
     ax.set(xlabel="Time [s]", ylabel="path parameter [m]", title="A: path parameter")
     ax.legend(fontsize=7)
     figures["path_parameter"] = fig
+
+    fig = Figure(figsize=(10, 4))
+    axes = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
+    for ax, window in ((axes[0], (0.0, 60.0)), (axes[1], (2.0, 8.0))):
+        for name, style in (("path velocity", "-"), ("path velocity, first order", ":")):
+            traj = runs_a[name]["trajectory"]
+            ax.plot(traj.t, traj.info["speed"], style, label=f"sdot, {name}")
+        traj = runs_a["path velocity"]["trajectory"]
+        ax.plot(traj.t, plan_a.profile.speeds(traj.info["position"]), "k--", lw=0.8,
+                label="v_n(s), the plan's profile at s")
+        ax.axhline(WHEEL_LIMIT, color="gray", ls=":", lw=0.8)
+        ax.set(xlabel="Time [s]", xlim=window)
+    axes[0].set(ylabel="path speed [m/s]", title="A: path velocity controller, second order "
+                "(Dahl and Nielsen) vs first order")
+    axes[1].set(ylim=(0.23, 0.27), title="first straight, at the wheel limit")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    figures["path_speed"] = fig
 
     fig = Figure(figsize=(9, 4))
     ax = fig.subplots()
