@@ -9,9 +9,15 @@ import pytest
 
 from constrained_control.core.actuator import Actuator
 from constrained_control.core.plant import LinearPlant
+from constrained_control.core.polytope import Polytope
 from constrained_control.core.timebase import Discrete
 from constrained_control.lti.statespace import StateSpace, discretize
-from constrained_control.mpc.constraints import OutputLimits
+from constrained_control.mpc.constraints import (
+    CombinedInputConstraint,
+    OutputLimits,
+    ReferenceShaping,
+    SoftPenalty,
+)
 from constrained_control.mpc.controller import PredictiveController
 from constrained_control.mpc.problem import MPCProblem
 from constrained_control.mpc.solvers import DaqpSolver, OsqpSolver, QPData, WarmStart
@@ -189,3 +195,38 @@ def test_iteration_cap_is_not_reported_optimal():
         solution = capped.solve(*qp.vectors(p))
         assert solution.status == "iteration_limit" and not solution.success
         assert solution.extra["certified"] is False
+
+
+def test_sparse_form_with_combined_shaping_soft_rows_and_input_filter_is_the_condensed():
+    # every constraint and cost built on the sparse form's state-based input rows: combined
+    # polytope rows, input weight, overshoot shaping, a soft output limit, an input filter
+    rng = np.random.default_rng(21)
+    model = StateSpace([[0.9, 0.1], [0.0, 0.8]], [[0.2, 0.0], [0.1, 0.3]], [[1.0, 0.0]], None,
+                       Discrete(1.0))
+    polytope = Polytope(np.array([[1.0, 1.0], [-1.0, 2.0]]), np.array([0.6, 0.8]))
+    filt = StateSpace([[0.5]], [[0.5, 0.5]], [[1.0]], [[0.0, 0.0]], Discrete(1.0))
+    problem = MPCProblem(
+        model, 10, 6, move_weight=0.2, input_weight=0.1, integral=True, integral_weight=0.05,
+        actuator=Actuator([-0.5, -0.4], [0.5, 0.4], rate_upper=[0.2, 0.3]), preview=True,
+        constraints=[CombinedInputConstraint(polytope), ReferenceShaping(overshoot=1.0),
+                     OutputLimits(lower=-0.4, soft=True, penalty=SoftPenalty(50.0, 1.0))],
+        input_filter=filt, filtered_input_weight=0.3)
+    sparse = problem.sparse_qp
+    osqp, daqp = OsqpSolver(sparse, accurate_tolerance=1e-7), DaqpSolver(problem.qp)
+    worst, constrained = 0.0, 0
+    for _ in range(8):
+        p = problem.parameters(rng.normal(size=2) * 0.3, rng.normal(size=1) * 0.1,
+                               rng.uniform(-0.3, 0.3, size=2),
+                               np.full((11, 1), rng.uniform(0.1, 0.5)),
+                               rng.normal(size=1) * 0.1)
+        reference = daqp.solve(*problem.qp.vectors(p))
+        if reference.status != "optimal":
+            continue
+        ours = osqp.solve(*sparse.vectors(p))
+        assert ours.status == "optimal"
+        constrained += bool(np.any(reference.active_rows) or np.any(reference.active_bounds))
+        nv = problem.qp.n_moves
+        ours_v = np.concatenate([ours.x[:nv], ours.x[sparse.n_moves :]])
+        worst = max(worst, float(np.max(np.abs(ours_v - reference.x))))
+    assert constrained >= 4
+    assert worst < 1e-6
