@@ -482,6 +482,7 @@ class TrajectoryExecutor(Controller):
                 "event": state.event, "saturation": state.saturation,
                 "projection": state.projection, "lead": state.position - state.projection,
                 "revision": plan.revision, "period": state.period,
+                "acceleration": state.acceleration, "reference_offset": state.reference_offset,
                 "reference_x": float(point[0]), "reference_y": float(point[1])}
 
     # -- pieces -----------------------------------------------------------------------------
