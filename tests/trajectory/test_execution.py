@@ -333,7 +333,9 @@ def test_replanning_goes_through_the_fading_transfer():
     for j in range(k + 1):  # replay the recorded loop (noise-free kinematic plant: y = x)
         before = state
         state = ex.update(state, [0.0], traj.x[j], traj.u_applied[j])
-    assert state.event == "replan" and before.speed == pytest.approx(0.2)  # no stop
+    assert state.event == "replan" and before.speed == pytest.approx(0.2)
+    speed = np.asarray(traj.info["speed"])
+    assert speed[k - 25:].min() > 0.05  # no stop: it brakes to the new corner speed, 0.05
     fresh = TrajectoryExecutor(state.plan, "path_velocity", sample_time=T,
                                motion="receding_horizon")
     start = replace(fresh.initial_state([0.0], traj.x[k]), speed=before.speed)
