@@ -173,8 +173,9 @@ class PredictiveController(Controller):
     ----------
     problem : MPCProblem
         The problem description (model, horizons, weights, constraints, actuator).
-    solver : {"daqp", "osqp"} or callable
-        QP backend, or a factory ``qp -> QPSolver`` (e.g. a failing solver in tests).
+    solver : {"daqp", "osqp", "osqp-sparse"} or callable
+        QP backend, or a factory ``qp -> QPSolver`` (e.g. a failing solver in tests);
+        ``"osqp-sparse"`` is OSQP on the sparse QP (states as variables).
     observer_gain : array_like, optional
         Current-estimator gain ``L``, shape ``(n, p)``.
     observer_poles : array_like, optional

@@ -10,9 +10,11 @@ construction) and then solves a sample's QP from the sample-dependent vectors on
   is the shifted active set of the previous sample, passed explicitly as DAQP ``sense`` flags,
   so the result depends only on the arguments (the controller stays pure).
 * :class:`OsqpSolver` wraps an ``osqp.OSQP`` workspace set up once with the sparse
-  ``[I; A]`` constraint matrix; each sample only ``q``, ``l`` and ``u`` are updated and the
-  shifted previous primal solution is the warm start. It condenses nothing further: the QP it
-  receives is the dense one (see ``docs/mpc.md``).
+  ``[I; A]`` constraint matrix; each sample only ``q``, ``l`` and ``u`` are updated, the
+  shifted previous primal and dual solution is the warm start, ADMM stops at a loose
+  tolerance and a verified polish gives the exact solution. It is given the condensed QP
+  (``"osqp"``) or the sparse one with the states as variables (``"osqp-sparse"``; see
+  ``docs/mpc.md``).
 
 Nothing here raises on a failed solve: the status says what happened and the controller's
 infeasibility policy (``docs/infeasibility.md``) decides what to apply.
