@@ -244,9 +244,10 @@ class ExecutorState:
     motion : object
         State of the receding-horizon follower (None with the tracking law).
     target_speed : float
-        Path speed set at the last revision [m/s]; between revisions ``sdot`` accelerates
-        toward it at the plan's acceleration (physical time, whatever the update period).
-        First-order law only.
+        First-order law: the path speed set at the last revision [m/s]; between revisions
+        ``sdot`` accelerates toward it at the plan's acceleration (physical time, whatever the
+        update period). Second-order law: the saturation cap ``sigma sdot`` set at the last
+        revision (inf while nothing saturates).
     acceleration : float
         Path acceleration ``sddot`` held since the last revision [m/s^2] (second-order law).
     transfer : numpy.ndarray or None
@@ -450,7 +451,8 @@ class TrajectoryExecutor(Controller):
             period=1, since_update=0, projection=projection, saturation=1.0,
             lowest_saturation=1.0, event="", posture_start=-1,
             goal=self._goal_start(self.plan, r0, posture),
-            motion=self._motion_start(self.plan, posture))
+            motion=self._motion_start(self.plan, posture),
+            target_speed=math.inf if self.path_speed_law == "second_order" else 0.0)
 
     def output(self, state: ExecutorState, r: Any, y: Any) -> FloatArray:
         return self._command(state, self._measurement(y))[0]
