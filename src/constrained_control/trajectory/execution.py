@@ -620,7 +620,7 @@ class TrajectoryExecutor(Controller):
             switched = self._switched(state, plan, posture, speed)
             position, projection, motion = (switched.position, switched.projection,
                                             switched.motion)
-            elapsed, event = 0.0, "replan"
+            elapsed, event, offset = 0.0, "replan", 0.0
             goal = self._goal_start(plan, [0.0], posture)
             transfer = None
             if mode == "follow" and self.fading is not None:
@@ -687,8 +687,8 @@ class TrajectoryExecutor(Controller):
             position = min(plan.path.length, position + dt * speed)
         elif mode == "avoid":
             position = max(position, projection)
-        if mode != "follow" or event == "replan":
-            acceleration, offset = (0.0 if mode != "follow" else acceleration), 0.0
+        if mode != "follow":
+            acceleration, offset = 0.0, 0.0
         if since >= period:
             since, lowest = 0, 1.0
         return ExecutorState(
