@@ -230,3 +230,23 @@ def test_sparse_form_with_combined_shaping_soft_rows_and_input_filter_is_the_con
         worst = max(worst, float(np.max(np.abs(ours_v - reference.x))))
     assert constrained >= 4
     assert worst < 1e-6
+
+
+@pytest.mark.parametrize("solver", ["osqp", "osqp-sparse"])
+def test_osqp_backends_follow_the_softening_clause_like_daqp(solver):
+    # docs/infeasibility.md clause 2 with OSQP: the hard QP is reported infeasible after the
+    # impulse, the softened QP (one slack along the horizon; its rows' duals are kept, not
+    # shifted, in the warm start) is solved, at the same samples and to DAQP's inputs
+    plant = LinearPlant.from_system(TANK)
+    problem = MPCProblem(discretize(TANK, 1.0), 30, 29, output_weight=1.0, move_weight=2.25,
+                         integral=True, integral_weight=1e-3, actuator=VALVE,
+                         constraints=[OutputLimits(upper=0.8)])
+    scenario = Scenario(150.0, reference=0.5, impulses=[(80.0, [0.0, 0.5])])
+    reference = simulate(plant, PredictiveController(problem), VALVE, scenario)
+    traj = simulate(plant, PredictiveController(problem, solver=solver), VALVE, scenario)
+    softened = np.asarray(traj.info["softened"])
+    np.testing.assert_array_equal(softened, np.asarray(reference.info["softened"]))
+    assert softened.sum() >= 10
+    assert set(np.asarray(traj.info["status"])) == {"optimal"}
+    assert not np.any(np.asarray(traj.info["fallback"]))
+    np.testing.assert_allclose(traj.u_applied, reference.u_applied, atol=1e-6)

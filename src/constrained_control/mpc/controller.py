@@ -479,5 +479,12 @@ def _shift_warm(qp: DenseQP, solution: QPSolution, plan: FloatArray) -> WarmStar
     # the costates, shifted with the predicted states of the plan)
     row_duals = np.append(solution.row_duals, 0.0)[qp.row_shift]
     bound_duals = np.append(solution.bound_duals, 0.0)[qp.variable_shift]
+    if qp.n_slack:
+        # except the soft rows and the slacks' bounds: one slack serves a whole horizon, so
+        # its rows' multipliers sum to the slack's penalty, and shifting would drop the mass
+        # at the first stage (where an infeasibility is usually largest); they are kept
+        soft_rows = np.any(qp.A[:, qp.n_variables - qp.n_slack :] != 0, axis=1)
+        row_duals[soft_rows] = solution.row_duals[soft_rows]
+        bound_duals[-qp.n_slack :] = solution.bound_duals[-qp.n_slack :]
     return WarmStart(x=plan, active_bounds=bounds, active_rows=rows, bound_duals=bound_duals,
                      row_duals=row_duals)
