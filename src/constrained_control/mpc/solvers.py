@@ -372,7 +372,7 @@ class OsqpSolver(QPSolver):
         tol = self.certificate_tolerance
         if not (info.prim_res <= tol * z_size and info.dual_res <= tol * y_size):
             return False
-        gap = 1e-6 * np.maximum(1.0, np.abs(z))
+        gap = tol * np.maximum(1.0, np.abs(z))  # the polished point sits on its active rows
         wrong_upper = (y > tol * y_size) & (z < upper - gap)
         wrong_lower = (y < -tol * y_size) & (z > lower + gap)
         return not bool(np.any(wrong_upper | wrong_lower))
