@@ -503,8 +503,11 @@ SolverFactory = Callable[[Any], QPSolver]
 
 def _sparse_osqp(qp: Any) -> QPSolver:
     # ADMM on the sparse form stalls near 1e-9: its last resort (after an uncertified polish)
-    # is 1e-7 plus polishing, as accurate on these problems
-    return OsqpSolver(qp, accurate_tolerance=1e-7)
+    # is 1e-7 plus polishing, as accurate on these problems. No over-relaxation (OSQP's
+    # alpha = 1.6): from the shifted primal-dual start it overshoots; with alpha = 1 the
+    # median sample stops at the first or second check (2.6.3 tank, N2 = 25..400: median
+    # 5-18 iterations instead of 5-30, mean step 5-25 % shorter)
+    return OsqpSolver(qp, accurate_tolerance=1e-7, settings={"alpha": 1.0})
 
 
 _BACKENDS: dict[str, SolverFactory] = {
