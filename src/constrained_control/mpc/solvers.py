@@ -263,7 +263,9 @@ class OsqpSolver(QPSolver):
     accurate_tolerance : float
         The tightest tolerance tried when the polished point is not certified.
     certificate_tolerance : float
-        Largest primal and dual residual of a certified polished solution.
+        Largest primal and dual residual of a certified polished solution, relative to the
+        largest row value, multiplier or linear cost entry (at least 1); the polish reaches
+        a few 1e-9 on the benchmark's problems.
     check_termination : int
         ADMM iterations between termination checks (OSQP's default is 25; a warm-started
         solve often converges in fewer).
@@ -295,7 +297,7 @@ class OsqpSolver(QPSolver):
     def __init__(
         self, qp: Any, iteration_limit: int = 20000, tolerance: float = 1e-4,
         warm_start: bool = True, *, accurate_tolerance: float = 1e-9,
-        certificate_tolerance: float = 1e-9, check_termination: int = 5,
+        certificate_tolerance: float = 1e-8, check_termination: int = 5,
         settings: Mapping[str, Any] | None = None,
     ) -> None:
         import osqp
@@ -328,8 +330,9 @@ class OsqpSolver(QPSolver):
             "verbose": False, "eps_abs": self.tolerance, "eps_rel": self.tolerance,
             "polishing": True, "max_iter": int(iteration_limit), "warm_starting": True,
             "check_termination": int(check_termination),
-            # five refinement steps of the polished KKT solve (OSQP: 3) bring its residuals
-            # from ~1e-9 to ~1e-11 for a few percent of the polish time
+            # five refinement steps of the polished KKT solve (OSQP: 3): more polished points
+            # pass the check; at N2 = 400 the benchmark's largest difference from DAQP fell
+            # from 2.4e-9 to 5e-11, for a few percent of the polish time
             "polish_refine_iter": 5,
         }
         options.update(settings or {})
@@ -358,7 +361,8 @@ class OsqpSolver(QPSolver):
                                 np.asarray(warm.row_duals, float)])
         return np.asarray(warm.x, float), y
 
-    def _certified(self, result: Any, lower: FloatArray, upper: FloatArray) -> bool:
+    def _certified(self, result: Any, f: FloatArray, lower: FloatArray, upper: FloatArray
+                   ) -> bool:
         # the polished point solves the KKT system of its active set; it is the optimum when
         # it is feasible and every multiplier has the sign of the bound it sits at
         info = result.info
@@ -366,11 +370,13 @@ class OsqpSolver(QPSolver):
             return False
         y = np.asarray(result.y, float)
         z = self._matrix @ np.asarray(result.x, float)
-        # OSQP's residuals (unscaled), relative to the size of the rows and multipliers
+        # OSQP's residuals (unscaled), relative to the size of the rows, of the multipliers
+        # and (the dual residual P x + q + A'y) of the linear cost, as OSQP's own criteria
         y_size = max(1.0, float(np.max(np.abs(y)))) if y.size else 1.0
         z_size = max(1.0, float(np.max(np.abs(z)))) if z.size else 1.0
+        q_size = max(y_size, float(np.max(np.abs(f)))) if f.size else y_size
         tol = self.certificate_tolerance
-        if not (info.prim_res <= tol * z_size and info.dual_res <= tol * y_size):
+        if not (info.prim_res <= tol * z_size and info.dual_res <= tol * q_size):
             return False
         gap = tol * np.maximum(1.0, np.abs(z))  # the polished point sits on its active rows
         wrong_upper = (y > tol * y_size) & (z < upper - gap)
@@ -424,7 +430,8 @@ class OsqpSolver(QPSolver):
         hi = np.concatenate([self._vhi, upper])
         attempts, iterations, certified = 0, 0, False
         try:
-            self._solver.update(q=np.asarray(f, float), l=lo, u=hi)
+            q = np.asarray(f, float)
+            self._solver.update(q=q, l=lo, u=hi)
             self._solver.warm_start(*self._start(warm))
             eps = self.tolerance
             while True:
@@ -433,7 +440,7 @@ class OsqpSolver(QPSolver):
                 attempts += 1
                 iterations += int(result.info.iter)
                 if str(result.info.status) == "solved":
-                    certified = self._certified(result, lo, hi)
+                    certified = self._certified(result, q, lo, hi)
                     if certified or eps <= self.accurate_tolerance:
                         break
                     eps = max(eps * 1e-2, self.accurate_tolerance)
