@@ -23,7 +23,8 @@ run (issue 5):
     time-varying parameter) through do-mpc's MPC class (IPOPT), on a subsample of the steps.
 
 * **Odometry calibration Monte Carlo** (Figs 4.3 and 4.6): the 100 seeded realizations of
-  ``studies.odometry_calibration.monte_carlo`` on 2 worker processes against 1.
+  ``studies.odometry_calibration.monte_carlo`` on 2 worker processes against 1, the two-step
+  procedure alone and with the one-step baseline filter run on every realization too.
 
 Each contestant is run ``--repeat`` times and the per-step minimum is kept (the machine is
 shared; preemption spikes otherwise decide the percentiles). Every peer's first move is
@@ -337,20 +338,26 @@ def dompc_replay(follower: NonlinearRecedingHorizonPathFollower, records: list[A
 def calibration_monte_carlo(runs: int) -> list[dict[str, Any]]:
     from constrained_control.studies import odometry_calibration as calibration
 
-    start = time.perf_counter()
-    serial = calibration.monte_carlo(runs, processes=1)
-    t_serial = time.perf_counter() - start
-    start = time.perf_counter()
-    parallel = calibration.monte_carlo(runs, processes=2)
-    t_parallel = time.perf_counter() - start
-    same = all(np.array_equal(serial[k], parallel[k]) for k in serial)
-    return [{"name": "robot calibration Monte Carlo",
-             "case": f"odometry calibration Monte Carlo (Figs 4.3, 4.6), {runs} seeded runs",
-             "metric": "seconds per Monte Carlo", "ours": t_parallel,
-             "peers": {"1 process": t_serial},
-             "ratio_to": {"1 process": t_serial / t_parallel},
-             "note": ("ours = studies.odometry_calibration.monte_carlo(processes=2); peer = "
-                      f"the same in one process; results identical: {same}")}]
+    rows = []
+    for baseline, what in ((False, "the two-step procedure of Figs 4.3 and 4.6"),
+                           (True, "plus the one-step baseline filter on every run")):
+        start = time.perf_counter()
+        serial = calibration.monte_carlo(runs, processes=1, baseline=baseline)
+        t_serial = time.perf_counter() - start
+        start = time.perf_counter()
+        parallel = calibration.monte_carlo(runs, processes=2, baseline=baseline)
+        t_parallel = time.perf_counter() - start
+        same = all(np.array_equal(serial[k], parallel[k]) for k in serial)
+        rows.append({
+            "name": "robot calibration Monte Carlo" + (" with baseline" if baseline else ""),
+            "case": f"odometry calibration Monte Carlo, {runs} seeded runs: {what}",
+            "metric": "seconds per Monte Carlo", "ours": t_parallel,
+            "peers": {"1 process": t_serial},
+            "ratio_to": {"1 process": t_serial / t_parallel},
+            "note": (f"ours = studies.odometry_calibration.monte_carlo(processes=2, "
+                     f"baseline={baseline}); peer = the same in one process; results "
+                     f"identical: {same}")})
+    return rows
 
 
 def main() -> dict[str, Any]:
