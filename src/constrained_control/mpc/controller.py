@@ -303,7 +303,7 @@ class PredictiveController(Controller):
         u = _fast(u_applied, self._u_shape)
         if u is None:
             u = self._input(u_applied)
-        if not math.isfinite(float(np.sum(u))):
+        if not math.isfinite(float(u.sum())):
             u = decision.command
         x_next = self._A @ decision.x_filtered + self._B @ u
         z = state.z
@@ -408,7 +408,7 @@ class PredictiveController(Controller):
     def _compute(self, state: MPCState, refs: FloatArray, y: FloatArray) -> _Decision:
         base: dict[str, Any] = {"iterations": 0, "softened": False, "fallback": False,
                 "measurement_finite": True}
-        if not math.isfinite(float(np.sum(y)) + float(np.sum(refs))):
+        if not math.isfinite(float(y.sum()) + float(refs.sum())):
             # Hold the last command; no estimator correction, no integration.
             base.update(status="held", measurement_finite=False)
             held = self._project(state.u_prev, state.u_prev)

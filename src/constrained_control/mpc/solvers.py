@@ -36,6 +36,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -119,11 +120,12 @@ class QPSolution:
     bound_duals: FloatArray | None = None
     row_duals: FloatArray | None = None
 
-    @property
+    @cached_property
     def success(self) -> bool:
         """True for an optimal (or, from a suboptimal backend, a feasible) finite solution."""
         # the sum of finite numbers is finite unless it overflows; NaN or inf propagate
-        return self.status in ("optimal", "suboptimal") and math.isfinite(float(np.sum(self.x)))
+        finite = math.isfinite(float(np.asarray(self.x).sum()))
+        return self.status in ("optimal", "suboptimal") and finite
 
 
 def _flags(lam: FloatArray, tol: float = 0.0) -> np.ndarray:
