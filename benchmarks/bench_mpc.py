@@ -39,8 +39,8 @@ import time
 from typing import Any
 
 import numpy as np
+from timed import TimedController
 
-from constrained_control.core.controller import Controller
 from constrained_control.mpc.controller import PredictiveController
 from constrained_control.sim.scenario import Scenario
 from constrained_control.sim.simulator import simulate
@@ -48,41 +48,18 @@ from constrained_control.studies import double_tank as tank
 from constrained_control.studies import double_tank_mpc as study
 
 
-class Timed(Controller):
-    """Times ``output`` + ``update`` of a PredictiveController and records the QP data."""
-
-    def __init__(self, controller: PredictiveController) -> None:
-        self.controller = controller
-        for key in ("input_size", "reference_size", "measurement_size", "sample_time", "preview"):
-            setattr(self, key, getattr(controller, key))
-        self.times: list[float] = []
-        self.iterations: list[int] = []
-        self.records: list[dict[str, Any]] = []
-        self._start = 0.0
-
-    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> Any:
-        return self.controller.initial_state(r0, y0, u0)
-
-    def output(self, state: Any, r: Any, y: Any) -> Any:
-        self._start = time.perf_counter()
-        return self.controller.output(state, r, y)
-
-    def update(self, state: Any, r: Any, y: Any, u_applied: Any) -> Any:
-        new = self.controller.update(state, r, y, u_applied)
-        self.times.append(time.perf_counter() - self._start)
-        # record outside the timed region: the state and the QP vectors of this step
-        ctrl = self.controller
-        y_arr = np.asarray(y, float)
-        x_filtered = state.x_hat + ctrl.observer_gain @ (y_arr - ctrl._C @ state.x_hat)
-        p = ctrl.problem.parameters(x_filtered, state.z, state.u_prev, np.asarray(r, float))
-        info = ctrl.info(new)
-        self.iterations.append(int(info.get("iterations", 0)))
-        self.records.append({
-            "x": x_filtered, "z": np.array(state.z), "u_prev": np.array(state.u_prev),
-            "r": float(np.asarray(r).ravel()[0]), "p": p, "u": np.array(u_applied),
-            "active": info.get("n_active", 0) > 0,
-        })
-        return new
+def record_qp(ctrl: PredictiveController, state: Any, r: Any, y: Any, u_applied: Any,
+              new: Any) -> dict[str, Any]:
+    """The state and the QP vectors of this step (recorded outside the timed region)."""
+    y_arr = np.asarray(y, float)
+    x_filtered = state.x_hat + ctrl.observer_gain @ (y_arr - ctrl._C @ state.x_hat)
+    p = ctrl.problem.parameters(x_filtered, state.z, state.u_prev, np.asarray(r, float))
+    info = ctrl.info(new)
+    return {
+        "x": x_filtered, "z": np.array(state.z), "u_prev": np.array(state.u_prev),
+        "r": float(np.asarray(r).ravel()[0]), "p": p, "u": np.array(u_applied),
+        "active": info.get("n_active", 0) > 0, "iterations": int(info.get("iterations", 0)),
+    }
 
 
 def experiment(quick: bool) -> Scenario:
@@ -102,7 +79,7 @@ def stats(times: Any, active: Any) -> dict[str, float]:
     }
 
 
-def run_ours(quick: bool, solver: str = "daqp", horizon: int = study.HORIZON) -> Timed:
+def run_ours(quick: bool, solver: str = "daqp", horizon: int = study.HORIZON) -> TimedController:
     ctrl = study.controller()
     if horizon != study.HORIZON or solver != "daqp":
         from constrained_control.mpc.problem import MPCProblem
@@ -111,7 +88,7 @@ def run_ours(quick: bool, solver: str = "daqp", horizon: int = study.HORIZON) ->
                          move_weight=study.MOVE_WEIGHT, integral=True,
                          integral_weight=study.INTEGRAL_WEIGHT, actuator=study.actuator())
         ctrl = PredictiveController(mpc, solver=solver, observer_gain=ctrl.observer_gain)
-    timed = Timed(ctrl)
+    timed = TimedController(ctrl, record_qp)
     simulate(tank.plant(), timed, study.actuator(), experiment(quick), record_info=False)
     return timed
 
@@ -120,7 +97,7 @@ def first_move(problem: Any, V: Any, p: Any) -> float:
     return float(problem.first_input(V, p)[0])
 
 
-def bench_raw_daqp(timed: Timed) -> tuple[list[float], float]:
+def bench_raw_daqp(timed: TimedController) -> tuple[list[float], float]:
     import daqp
 
     qp = timed.controller.problem.qp
@@ -139,7 +116,7 @@ def bench_raw_daqp(timed: Timed) -> tuple[list[float], float]:
     return times, worst
 
 
-def bench_raw_osqp(timed: Timed) -> tuple[list[float], float]:
+def bench_raw_osqp(timed: TimedController) -> tuple[list[float], float]:
     import osqp
     import scipy.sparse as sparse
 
@@ -166,7 +143,7 @@ def bench_raw_osqp(timed: Timed) -> tuple[list[float], float]:
     return times, worst
 
 
-def bench_cvxpy(timed: Timed) -> tuple[list[float], float]:
+def bench_cvxpy(timed: TimedController) -> tuple[list[float], float]:
     import cvxpy as cp
 
     model = study.model()
@@ -196,7 +173,7 @@ def bench_cvxpy(timed: Timed) -> tuple[list[float], float]:
     return times, worst
 
 
-def bench_do_mpc(timed: Timed, steps: int) -> tuple[list[float], float, list[bool]]:
+def bench_do_mpc(timed: TimedController, steps: int) -> tuple[list[float], float, list[bool]]:
     import casadi
     import do_mpc
 
@@ -276,7 +253,7 @@ def horizon_scaling(horizons: Any, repeat: int, condensed_max: int = 400
             runs = [run_ours(True, solver, horizon) for _ in range(repeat)]
             medians[solver] = float(np.median(np.min([run.times for run in runs], axis=0)))
             applied = np.array([rec["u"] for rec in runs[0].records])
-            iterations[solver] = float(np.mean(runs[0].iterations))
+            iterations[solver] = float(np.mean([rec["iterations"] for rec in runs[0].records]))
             if reference is None:
                 reference = applied
             else:

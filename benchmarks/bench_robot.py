@@ -43,9 +43,9 @@ import time
 from typing import Any
 
 import numpy as np
+from timed import Record, TimedController
 
 from constrained_control.core.actuator import Actuator
-from constrained_control.core.controller import Controller
 from constrained_control.robot.path_following import (
     CornerPath,
     NonlinearRecedingHorizonPathFollower,
@@ -60,38 +60,10 @@ from constrained_control.studies import path_following as study
 SAMPLE_TIME = study.SAMPLE_TIME
 
 
-class Timed(Controller):
-    """Times ``output`` + ``update`` of a controller and records what ``record`` returns."""
-
-    def __init__(self, controller: Any, record: Any = None) -> None:
-        self.controller = controller
-        for key in ("input_size", "reference_size", "measurement_size", "sample_time", "preview"):
-            setattr(self, key, getattr(controller, key))
-        self.times: list[float] = []
-        self.records: list[Any] = []
-        self._record = record
-        self._start = 0.0
-
-    def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> Any:
-        return self.controller.initial_state(r0, y0, u0)
-
-    def output(self, state: Any, r: Any, y: Any) -> Any:
-        self._start = time.perf_counter()
-        return self.controller.output(state, r, y)
-
-    def update(self, state: Any, r: Any, y: Any, u_applied: Any) -> Any:
-        new = self.controller.update(state, r, y, u_applied)
-        self.times.append(time.perf_counter() - self._start)
-        if self._record is not None:  # outside the timed region
-            self.records.append(self._record(self.controller, state, y, new))
-        return new
-
-    def info(self, state: Any) -> dict[str, Any]:
-        return self.controller.info(state)
-
-
-def run_loop(controller: Any, path: CornerPath, duration: float, record: Any = None) -> Timed:
-    timed = Timed(controller, record)
+def run_loop(
+    controller: Any, path: CornerPath, duration: float, record: Record | None = None
+) -> TimedController:
+    timed = TimedController(controller, record)
     scenario = Scenario(duration, reference=0.0, initial_state=[-1.0, 0.0, 0.0])
     simulate(unicycle_plant(SAMPLE_TIME), timed, Actuator.unconstrained(2), scenario)
     return timed
@@ -115,7 +87,8 @@ def linear_rh(repeat: int, duration: float) -> list[dict[str, Any]]:
 
     path = CornerPath([0.0, 0.0], 0.0, math.pi / 2)
 
-    def record(ctrl: RecedingHorizonPathFollower, state: Any, y: Any, new: Any) -> Any:
+    def record(ctrl: RecedingHorizonPathFollower, state: Any, r: Any, y: Any, applied: Any,
+               new: Any) -> Any:
         # the linear term of the step's QP: Phi = (G'QG + lambda I)^-1 G'Q (R - F z - H r)
         plan = ctrl._plan(state, np.asarray(y, float))
         N = ctrl.horizon
@@ -199,7 +172,8 @@ def linear_rh(repeat: int, duration: float) -> list[dict[str, Any]]:
 # -- the nonlinear receding-horizon controller ------------------------------------------------
 
 
-def record_nonlinear(ctrl: NonlinearRecedingHorizonPathFollower, state: Any, y: Any,
+def record_nonlinear(ctrl: NonlinearRecedingHorizonPathFollower, state: Any, r: Any, y: Any,
+                     applied: Any,
                      new: Any) -> Any:
     """The parameters of a step's NLP, its warm start, switch and solution."""
     s, d, theta_e = ctrl.path.frame_errors(y, 0)
