@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from constrained_control.core.errors import NonFiniteError
 from constrained_control.robot.calibration import (
     AugmentedCalibrationFilter,
     GaussianEstimate,
@@ -137,3 +138,13 @@ def test_observability_matches_rank_test():
     A = np.array([[1.0, 0.1], [0.0, 1.0]])
     assert np.isfinite(observability_condition_number(A, [[1.0, 0.0]]))
     assert observability_condition_number(A, [[0.0, 1.0]]) == np.inf
+
+
+def test_filters_reject_non_finite_vectors_on_the_fast_path():
+    # right-shaped float arrays skip the general validation, but not the finiteness check
+    ekf = AugmentedCalibrationFilter(NOMINAL, 1.0, 0.0, 1e-6)
+    estimate = ekf.initial_estimate([0.0, 0.0, 0.0], 1e-3, 0.02)
+    with pytest.raises(NonFiniteError, match="measured_posture"):
+        ekf.update(estimate, np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(NonFiniteError, match="increments"):
+        ekf.predict(estimate, np.array([np.inf, 10.0]))

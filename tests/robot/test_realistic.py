@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from constrained_control.core.errors import DimensionError, InvalidArgumentError
+from constrained_control.core.errors import DimensionError, InvalidArgumentError, NonFiniteError
 from constrained_control.robot.odometry import OdometryParameters, integrate_odometry
 from constrained_control.robot.realistic import RealisticRobot, RobotParameters, RobotState
 
@@ -107,3 +107,13 @@ def test_pulse_rates_of_many_commands_equal_one_at_a_time():
         np.testing.assert_array_equal(rates[k], RealisticRobot.pulse_rates(commands[k], nominal))
     with pytest.raises(DimensionError):
         RealisticRobot.pulse_rates(np.zeros((3, 3)), nominal)
+
+
+def test_step_rejects_non_finite_references_on_the_fast_path():
+    # a float array of the right shape takes the fast path; NaN or inf must still be named
+    state = ROBOT.initial_state([0.0, 0.0, 0.0])
+    for bad in (np.array([np.nan, 100.0]), np.array([100.0, np.inf])):
+        with pytest.raises(NonFiniteError, match="pulse_rate_reference"):
+            ROBOT.step(state, bad)
+    with pytest.raises(NonFiniteError, match="velocity"):
+        RealisticRobot.pulse_rates(np.array([[0.2, 0.0], [np.nan, 0.0]]), ROBOT.true_odometry)

@@ -176,8 +176,15 @@ def _variances(value: Any, name: str, size: int) -> FloatArray:
 
 
 def _fast_vector(value: Any, name: str, size: int) -> FloatArray:
-    """``as_vector`` with a fast path for a right-shaped float array (filter inner loops)."""
-    if isinstance(value, np.ndarray) and value.shape == (size,) and value.dtype == float:
+    """``as_vector`` with a fast path for a right-shaped finite float array (inner loops).
+
+    The robot package's one copy (the filters here and :class:`~constrained_control.robot.
+    realistic.RealisticRobot` use it). A finite sum of the entries means every entry is
+    finite (NaN and infinities propagate); anything else goes through ``as_vector``, which
+    names the argument.
+    """
+    if (isinstance(value, np.ndarray) and value.shape == (size,) and value.dtype == float
+            and math.isfinite(sum(value.tolist()))):
         return value
     return as_vector(value, name, size)
 

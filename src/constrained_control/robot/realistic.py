@@ -57,7 +57,8 @@ from typing import Any
 import numpy as np
 
 from constrained_control.core.errors import DimensionError, InvalidArgumentError
-from constrained_control.core.validation import FloatArray, as_positive, as_vector
+from constrained_control.core.validation import FloatArray, as_matrix, as_positive, as_vector
+from constrained_control.robot.calibration import _fast_vector
 from constrained_control.robot.odometry import OdometryParameters
 from constrained_control.robot.unicycle import arc_increment, wheels_from_body
 
@@ -266,12 +267,8 @@ class RealisticRobot:
         >>> RealisticRobot.pulse_rates([0.2, 0.0], OdometryParameters(2e-5, 2e-5, 0.5))
         array([10000., 10000.])
         """
-        u = np.asarray(velocity, dtype=float)
-        if u.ndim == 2:
-            if u.shape[1] != 2:
-                raise DimensionError("velocity", "(2,) or (N, 2)", u.shape)
-            if not np.all(np.isfinite(u)):
-                raise InvalidArgumentError("velocity", "finite values", velocity)
+        if np.ndim(velocity) == 2:
+            u = as_matrix(velocity, "velocity", cols=2)
         else:
             u = as_vector(velocity, "velocity", 2)
         wheels = wheels_from_body(u, nominal.wheel_base)
@@ -299,12 +296,7 @@ class RealisticRobot:
             Encoder increments over the sample [pulses] (integers as floats).
         """
         p = self.parameters
-        if (isinstance(pulse_rate_reference, np.ndarray) and pulse_rate_reference.shape == (2,)
-                and pulse_rate_reference.dtype == float
-                and math.isfinite(pulse_rate_reference[0] + pulse_rate_reference[1])):
-            ref = pulse_rate_reference  # fast path of the inner loops (drive, the studies)
-        else:
-            ref = as_vector(pulse_rate_reference, "pulse_rate_reference", 2)
+        ref = _fast_vector(pulse_rate_reference, "pulse_rate_reference", 2)
         h = p.control_period
         pulses_per_rad, a, c, lam, decay = self._motor_constants()
         radii = (p.right_radius, p.left_radius)
