@@ -250,3 +250,27 @@ def test_osqp_backends_follow_the_softening_clause_like_daqp(solver):
     assert set(np.asarray(traj.info["status"])) == {"optimal"}
     assert not np.any(np.asarray(traj.info["fallback"]))
     np.testing.assert_allclose(traj.u_applied, reference.u_applied, atol=1e-6)
+
+
+@pytest.mark.parametrize("argument, value", [
+    ("tolerance", -1.0), ("tolerance", float("nan")), ("accurate_tolerance", 0.0),
+    ("certificate_tolerance", -1.0), ("check_termination", 0), ("check_termination", 2.5),
+    ("iteration_limit", True), ("iteration_limit", "many"), ("settings", 3),
+])
+def test_osqp_settings_are_validated_by_name(argument, value):
+    # each would otherwise run silently wrong (0: 20 000 ADMM iterations a solve; nan: never
+    # converges; -1: never certified) or fail inside OSQP without naming the argument
+    from constrained_control.core.errors import ConstrainedControlError
+
+    qp = QPData(np.eye(2), np.ones((1, 2)), np.full(2, -1.0), np.full(2, 1.0))
+    with pytest.raises(ConstrainedControlError, match=argument):
+        OsqpSolver(qp, **{argument: value})
+
+
+@pytest.mark.parametrize("argument, value", [("iteration_limit", 0), ("primal_tolerance", -1)])
+def test_daqp_settings_are_validated_by_name(argument, value):
+    from constrained_control.core.errors import ConstrainedControlError
+
+    qp = QPData(np.eye(2), np.ones((1, 2)), np.full(2, -1.0), np.full(2, 1.0))
+    with pytest.raises(ConstrainedControlError, match=argument):
+        DaqpSolver(qp, **{argument: value})

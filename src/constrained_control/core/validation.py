@@ -138,3 +138,25 @@ def as_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
             name, "a finite number >= 0" if allow_zero else "a finite number > 0", value
         )
     return number
+
+
+def as_count(value: Any, name: str, *, minimum: int = 1) -> int:
+    """Return ``value`` as an integer ``>= minimum`` (iteration caps, intervals, counts).
+
+    Booleans, fractions (``2.7``), strings and non-finite numbers are rejected with an error
+    naming ``name``; integral floats such as ``5.0`` are accepted.
+
+    Examples
+    --------
+    >>> as_count(5.0, "check_termination")
+    5
+    """
+    import numbers
+
+    from constrained_control.core.errors import InvalidArgumentError
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ArgumentTypeError(name, f"an integer >= {minimum}", value)
+    if not np.isfinite(float(value)) or int(value) != value or int(value) < minimum:
+        raise InvalidArgumentError(name, f"an integer >= {minimum}", value)
+    return int(value)

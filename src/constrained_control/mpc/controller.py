@@ -483,7 +483,7 @@ def _shift_warm(qp: DenseQP, solution: QPSolution, plan: FloatArray) -> WarmStar
         # except the soft rows and the slacks' bounds: one slack serves a whole horizon, so
         # its rows' multipliers sum to the slack's penalty, and shifting would drop the mass
         # at the first stage (where an infeasibility is usually largest); they are kept
-        soft_rows = np.any(qp.A[:, qp.n_variables - qp.n_slack :] != 0, axis=1)
+        soft_rows = qp.soft_rows  # computed once per QP
         row_duals[soft_rows] = solution.row_duals[soft_rows]
         bound_duals[-qp.n_slack :] = solution.bound_duals[-qp.n_slack :]
     return WarmStart(x=plan, active_bounds=bounds, active_rows=rows, bound_duals=bound_duals,

@@ -43,6 +43,7 @@ import math
 import numbers
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -148,6 +149,11 @@ class DenseQP:
     def n_variables(self) -> int:
         """Length of ``V`` (moves and slacks)."""
         return int(self.H.shape[0])
+
+    @cached_property
+    def soft_rows(self) -> np.ndarray:
+        """Boolean mask of the general rows that contain a slack (the softened rows)."""
+        return np.any(self.A[:, self.n_variables - self.n_slack :] != 0, axis=1)
 
     @property
     def n_variable_bounds(self) -> int:

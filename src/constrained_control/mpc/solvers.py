@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
-from constrained_control.core.validation import FloatArray
+from constrained_control.core.validation import FloatArray, as_count, as_positive
 
 _INF = 1e30
 _CODES = np.array([0, 1, 3], dtype=np.int32)  # flag 0 -> free, 1 -> upper, -1 -> lower
@@ -187,7 +187,8 @@ class DaqpSolver(QPSolver):
         self._vhi = np.clip(np.asarray(qp.variable_upper, float), -_INF, _INF)
         self.warm_start = bool(warm_start)
         self._model = daqp.Model()
-        self._settings = {"iter_limit": int(iteration_limit), "primal_tol": float(primal_tolerance)}
+        self._settings = {"iter_limit": as_count(iteration_limit, "iteration_limit"),
+                          "primal_tol": as_positive(primal_tolerance, "primal_tolerance")}
         self._sense0 = np.zeros(self.n + self.m, dtype=np.int32)
         flag, _ = self._model.setup(
             self._H, np.zeros(self.n), self._A,
@@ -305,6 +306,14 @@ class OsqpSolver(QPSolver):
         import osqp
         import scipy.sparse as sparse
 
+        iterations = as_count(iteration_limit, "iteration_limit")
+        checks = as_count(check_termination, "check_termination")
+        self.tolerance = as_positive(tolerance, "tolerance")
+        self.accurate_tolerance = min(as_positive(accurate_tolerance, "accurate_tolerance"),
+                                      self.tolerance)
+        self.certificate_tolerance = as_positive(certificate_tolerance, "certificate_tolerance")
+        if settings is not None and not isinstance(settings, Mapping):
+            raise ArgumentTypeError("settings", "a mapping of OSQP settings, or None", settings)
         H = np.asarray(qp.H, float)
         A = sparse.csc_matrix(qp.A, shape=(np.shape(qp.A)[0], H.shape[0]))
         self.n, self.m = H.shape[0], A.shape[0]
@@ -318,9 +327,6 @@ class OsqpSolver(QPSolver):
         self._rows = int(rows.shape[0])
         self._matrix = rows.tocsr()  # for the certificate: z = [I; A] x
         self.warm_start = bool(warm_start)
-        self.tolerance = float(tolerance)
-        self.accurate_tolerance = min(float(accurate_tolerance), self.tolerance)
-        self.certificate_tolerance = float(certificate_tolerance)
         self._solver = osqp.OSQP()
         # set up with the rows' constant bounds when known: OSQP picks a larger step for the
         # equality rows (the dynamics of the sparse form) from the bounds it sees at setup
@@ -330,8 +336,8 @@ class OsqpSolver(QPSolver):
         upper = np.concatenate([self._vhi, row_upper])
         options: dict[str, Any] = {
             "verbose": False, "eps_abs": self.tolerance, "eps_rel": self.tolerance,
-            "polishing": True, "max_iter": int(iteration_limit), "warm_starting": True,
-            "check_termination": int(check_termination),
+            "polishing": True, "max_iter": iterations, "warm_starting": True,
+            "check_termination": checks,
             # five refinement steps of the polished KKT solve (OSQP: 3): more polished points
             # pass the check; at N2 = 400 the benchmark's largest difference from DAQP fell
             # from 2.4e-9 to 5e-11, for a few percent of the polish time
