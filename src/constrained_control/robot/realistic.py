@@ -226,22 +226,14 @@ class RealisticRobot:
                 "sample_time", "a multiple of parameters.control_period", sample_time
             )
         self.substeps = round(ratio)
-
-    def _motor_constants(self) -> tuple[float, float, float, float, float]:
-        """``(pulses per wheel rad, torque per volt, c, lambda, exp(-lambda h))`` of the motor
-        equation, computed once per parameter set (they do not change between steps)."""
+        # constants of the motor equation, fixed with the (frozen) parameters: pulses per wheel
+        # rad, torque per volt a = N K / R, c = N^2 K^2 / R + B, lambda = c / J, exp(-lambda h)
         p = self.parameters
-        cached = self.__dict__.get("_constants")
-        if cached is not None and cached[0] is p:
-            return cached[1]
-        h = p.control_period
         pulses_per_rad = p.pulses_per_turn * p.gear_ratio / (2.0 * math.pi)  # wheel rad -> pulses
         a = p.gear_ratio * p.torque_constant / p.resistance  # torque per volt [N m/V]
         c = p.gear_ratio**2 * p.torque_constant**2 / p.resistance + p.viscous_friction  # [N m s]
         lam = c / p.inertia  # [1/s]
-        constants = (pulses_per_rad, a, c, lam, math.exp(-lam * h))
-        self.__dict__["_constants"] = (p, constants)
-        return constants
+        self._motor_constants = (pulses_per_rad, a, c, lam, math.exp(-lam * p.control_period))
 
     @property
     def true_odometry(self) -> OdometryParameters:
@@ -298,7 +290,7 @@ class RealisticRobot:
         p = self.parameters
         ref = _fast_vector(pulse_rate_reference, "pulse_rate_reference", 2)
         h = p.control_period
-        pulses_per_rad, a, c, lam, decay = self._motor_constants()
+        pulses_per_rad, a, c, lam, decay = self._motor_constants
         radii = (p.right_radius, p.left_radius)
         # plain-float locals for the inner loop (attribute look-ups and numpy scalars are slow)
         reference = ref.tolist()
