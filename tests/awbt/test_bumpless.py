@@ -220,6 +220,11 @@ def test_fading_transfer_is_the_first_order_case_of_2_82() -> None:
     applied, latent = rng.normal(size=3), rng.normal(size=3)
     d = transfer.start(applied, latent)
     np.testing.assert_allclose(latent + d, applied, atol=1e-15)
+    reference = [bumpless_state([[lam]], [[0.0]], [[1.0]], [[1.0]], [[a]], [[e]])[0]
+                 for a, e in zip(applied, latent, strict=True)]  # (2.82) solved in general
+    np.testing.assert_allclose(d, reference, atol=1e-15)
+    # the closed form does not raise on a missing (non-finite) sample: it passes NaN on
+    assert np.isnan(transfer.start([np.nan, 1.0], [0.0, 0.5])).tolist() == [True, False]
     for k in range(1, 4):
         d = transfer.fade(d)
         np.testing.assert_allclose(d, lam**k * (applied - latent), rtol=1e-13)

@@ -201,8 +201,10 @@ class FadingTransfer:
     ``u = u_L + d``, with ``d(k+1) = lambda d(k)``, ``lambda = exp(-T / transfer_time)``.
     In the form (2.74)-(2.75) it is the controller ``F = lambda, G = 0, H = 1, J = 1`` of
     order ``n_c = 1`` per channel whose "error" input is ``u_L``; at the switch its state is
-    set by (2.82), :func:`bumpless_state`, so that its output equals the applied input:
-    ``d = u_A - u_L``. Afterwards the difference between the two controllers fades out with
+    set by (2.82) so that its output equals the applied input: with ``H_cal = J_cal = 1``
+    (:func:`history_matrices`) the solution of :func:`bumpless_state` is, in closed form,
+    ``d = u_A - u_L`` (computed as such: cheap enough for every sample, and a non-finite
+    sample gives a non-finite ``d`` instead of raising). Afterwards the difference between the two controllers fades out with
     the time constant ``transfer_time`` instead of jumping. It needs no access to the
     controllers' internals (any controller, linear or not, a plan, a posture law).
 
@@ -253,9 +255,12 @@ class FadingTransfer:
         if u_a.ndim != 1 or u_l.shape != u_a.shape:
             raise DimensionError("latent_output", f"shape {u_a.shape} (that of applied)",
                                  u_l.shape)
-        lam = [[self.decay]]
-        return np.array([bumpless_state(lam, [[0.0]], [[1.0]], [[1.0]], [[u_a[i]]],
-                                        [[u_l[i]]])[0] for i in range(u_a.size)])  # (2.82)
+        # (2.82) for F = lambda, G = 0, H = 1, J = 1, nc = 1: H_cal = 1, J_cal = 1 (2.80)-(2.81),
+        # so xc = H_cal^-1 (u_A - J_cal e) = u_A - u_L in closed form (bumpless_state is the
+        # general case; the tests check they agree). No SVD or solve in the loop, and nothing
+        # raises on a non-finite sample: NaN passes through (the missing-sample contract of
+        # core/controller.py; the controllers using it hold their state on a missing sample).
+        return u_a - u_l
 
     def fade(self, offset: Any) -> FloatArray:
         """``d(k+1) = lambda d(k)`` (the transfer state's own dynamics, ``F = lambda``)."""

@@ -8,9 +8,10 @@ as a library :class:`~constrained_control.core.controller.Controller` with a *tr
 
 - while **latent** (the path follower is active) it is updated with the applied input, the rule
   of :class:`~constrained_control.awbt.bumpless.Switcher`, and its transfer state is set by
-  bumpless transfer by initial conditions, :func:`~constrained_control.awbt.bumpless.bumpless_state`
-  (2.82) with ``n_c = 1`` per wheel (``F = lambda, G = 0, H = 1, J = 1``, the "error" the
-  Morin-Samson command ``u_MS``): ``d = u_A - u_MS``, so its output equals the applied input;
+  bumpless transfer by initial conditions (2.82) with ``n_c = 1`` per wheel
+  (``F = lambda, G = 0, H = 1, J = 1``, the "error" the Morin-Samson command ``u_MS``), whose
+  closed form :meth:`~constrained_control.awbt.bumpless.FadingTransfer.start` computes:
+  ``d = u_A - u_MS``, so its output equals the applied input;
 - :meth:`GoalPostureController.set_active` (the role call of the Switcher) starts the first
   Morin-Samson period at the switch;
 - while **active**, ``d(k+1) = lambda d(k)`` with ``lambda = exp(-T / transfer_time)``: the
