@@ -417,21 +417,24 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
 
     # -- one sample of Algorithm 4.3.1 ------------------------------------------------------
 
-    def predict_corner(self, posture: Any, section: int, phi: Any, gamma: Any) -> int:
+    def predict_corner(self, posture: Any, section: int, phi: Any, gamma: Any,
+                       frame: tuple[float, float, float] | None = None) -> int:
         """``n_hat``: first predicted sample past the bisector (4.68)-(4.69); N if none.
 
         ``gamma`` (the scaling plan (4.63)) enters the prediction only with
         ``corner_timing="time"``; with "arc_length" the plan is predicted at ``v_des``, as the
-        predictor (4.54) of the gain does.
+        predictor (4.54) of the gain does. ``frame``, when given, is ``posture``'s
+        ``(s, d, theta_e)`` in the frame of section 0 already computed by the caller.
         """
         if section != 0 or self.path.sections == 1:
             return self.horizon
-        s, d, theta_e = self.path.frame_errors(posture, 0)
+        if frame is None:
+            frame = self.path.frame_errors(posture, 0)
         if self.corner_timing == "time":
             v: Any = np.asarray(gamma) * self.desired_velocity  # (4.63) scaled velocities
         else:
             v = self.desired_velocity  # the predictor's v = v_des
-        return _corner_index(self.path, (s, d, theta_e), phi, v, self.sample_time)
+        return _corner_index(self.path, frame, phi, v, self.sample_time)
 
     def _plan(self, state: FollowerState, posture: FloatArray) -> dict[str, Any]:
         # memoized on (state, posture): output and then update on one sample plan once
@@ -449,15 +452,11 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         if section == 0 and path.sections == 2 and bool(path.past_bisector(*frame0[:2])):
             section = 1  # step 7: the robot crossed the bisector
         _, d, theta_e = frame0 if section == 0 else path.frame_errors(posture, section)
-        if section != 0 or path.sections == 1:
-            n_hat = N
-        else:  # (4.68)-(4.69) with the previous plan
-            velocity: Any = (np.asarray(state.scaling_plan) * self.desired_velocity
-                             if self.corner_timing == "time" else self.desired_velocity)
-            n_hat = _corner_index(path, frame0, state.curvature_plan, velocity,
-                                  self.sample_time)
+        # (4.68)-(4.69) with the previous plan
+        n_hat = self.predict_corner(posture, section, state.curvature_plan, state.scaling_plan,
+                                    frame=frame0)
         estimate = float(n_hat)
-        previous = float(getattr(state, "corner_estimate", math.inf))
+        previous = float(state.corner_estimate)
         if self.corner_filter > 0.0 and n_hat < N and previous < N:
             a = self.corner_filter  # low-pass filtered n_hat, one sample closer than before
             estimate = a * max(previous - 1.0, 0.0) + (1.0 - a) * n_hat
@@ -678,8 +677,7 @@ class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
             section = 1 if bool(self.path.past_bisector(s0, d0)) else 0
         return NonlinearFollowerState(section, phi, gamma, status=status, iterations=iterations)
 
-    def info(self, state: FollowerState) -> dict[str, Any]:
+    def info(self, state: NonlinearFollowerState) -> dict[str, Any]:
         return {"section": state.section, "gamma": float(state.scaling_plan[0]),
                 "phi": float(state.curvature_plan[0]),
-                "status": getattr(state, "status", ""),
-                "iterations": getattr(state, "iterations", 0)}
+                "status": state.status, "iterations": state.iterations}
