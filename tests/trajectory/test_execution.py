@@ -417,3 +417,23 @@ def test_with_plan_from_outside_takes_over_at_the_applied_input():
     np.testing.assert_allclose(ex.output(switched, [0.0], y), u, atol=1e-12)
     plain = ex.with_plan(state, new, y)  # without the applied input: the new command as is
     assert np.abs(ex.output(plain, [0.0], y) - u).max() > 0.01
+
+
+def test_with_plan_keeps_a_paused_executor_paused():
+    """A new plan handed to a paused executor (obstacle in front) with the posture and the
+    applied input: the mode stays "pause" (the obstacle decides when to resume), the command
+    stays at rest and no transfer state is started."""
+    gen = TrajectoryGenerator(TaskCriteria(0.2, 0.05, 0.3), LIMITS)
+    plan = gen.plan([[0.0, 0.0], [3.0, 0.0]])
+    obstacle = Obstacle([1.2, 0.0], 0.1, appears=2.0, clears=8.0)
+    ex = TrajectoryExecutor(plan, "path_velocity", obstacles=[obstacle], sample_time=T)
+    traj = run(ex, 8.0)
+    k = events(traj)["obstacle"] + 5
+    state = ex.initial_state([0.0], traj.x[0])
+    for j in range(k):
+        state = ex.update(state, [0.0], traj.x[j], traj.u_applied[j])
+    assert state.mode == "pause"
+    new = gen.replan(plan, state.position, state.speed, [[2.0, 1.0]])
+    switched = ex.with_plan(state, new, traj.x[k], [0.0, 0.0])
+    assert switched.plan is new and switched.mode == "pause" and switched.transfer is None
+    np.testing.assert_array_equal(ex.output(switched, [0.0], traj.x[k]), [0.0, 0.0])

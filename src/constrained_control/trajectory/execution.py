@@ -800,7 +800,7 @@ class TrajectoryExecutor(Controller):
         projection = plan.path.project(posture, 0.0, self.projection_window)
         position = projection if self.execution == "path_based" else 0.0
         return replace(state, plan=plan, position=position, speed=speed, projection=projection,
-                       motion=self._motion_start(plan, posture), transfer=None, mode="follow")
+                       motion=self._motion_start(plan, posture), transfer=None)
 
     def with_plan(self, state: ExecutorState, plan: Plan, posture: Any = None,
                   applied: Any = None) -> ExecutorState:
