@@ -6,10 +6,11 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
 from constrained_control.robot.path_following import (
     CornerPath,
     FollowerState,
+    NonlinearRecedingHorizonPathFollower,
     RecedingHorizonPathFollower,
     peak_distance_gains,
     straight_path_curvature,
@@ -194,3 +195,23 @@ def test_corner_filter_is_the_first_order_recursion():
     assert filtered._plan(FollowerState(0, plan, np.ones(100)), posture)["n_hat"] == raw
     with pytest.raises(InvalidArgumentError, match="corner_filter"):
         RecedingHorizonPathFollower(path, 0.2, corner_filter=1.0)
+
+
+@pytest.mark.parametrize("bad", ["x", -0.1, math.nan])
+def test_corner_filter_is_validated_by_name(bad):
+    error = ArgumentTypeError if isinstance(bad, str) else InvalidArgumentError
+    with pytest.raises(error, match="corner_filter"):
+        RecedingHorizonPathFollower(CornerPath([0.0, 0.0], 0.0), 0.2, corner_filter=bad)
+
+
+@pytest.mark.parametrize("argument", ["horizon", "max_iterations", "switch_iterations"])
+@pytest.mark.parametrize("bad", [2.7, "3", 0])
+def test_follower_counts_are_integers_named_in_the_error(argument, bad):
+    # 2.7 was truncated to 2 and "3" gave numpy's unnamed error; 0 is below the minimum 1
+    error = ArgumentTypeError if isinstance(bad, str) else InvalidArgumentError
+    with pytest.raises(error, match=f"{argument}: expected an integer >= 1"):
+        NonlinearRecedingHorizonPathFollower(CornerPath([0.0, 0.0], 0.0), 0.2,
+                                             **{argument: bad})
+    if argument == "horizon":
+        with pytest.raises(error, match="horizon: expected an integer >= 1"):
+            RecedingHorizonPathFollower(CornerPath([0.0, 0.0], 0.0), 0.2, horizon=bad)

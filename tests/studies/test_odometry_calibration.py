@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from constrained_control.core.errors import ArgumentTypeError, InvalidArgumentError
 from constrained_control.robot.odometry import OdometryParameters
 from constrained_control.studies import odometry_calibration as study
 from constrained_control.studies.base import load_reference
@@ -25,6 +26,15 @@ def test_small_monte_carlo_improves_every_factor():
     for key in ("epsilon_a", "two_r", "two_b", "one_r", "one_b"):
         assert study.improvement(mc[key]) > 10.0, key
     assert mc["two_r"].shape == (3, len(study.square_commands()) + 1)
+
+
+@pytest.mark.parametrize("argument", ["runs", "processes"])
+@pytest.mark.parametrize("bad", [2.7, "2", 0])
+def test_monte_carlo_counts_are_integers_named_in_the_error(argument, bad):
+    # raised before any realization runs; "2" gave int()'s unnamed error before
+    error = ArgumentTypeError if isinstance(bad, str) else InvalidArgumentError
+    with pytest.raises(error, match=f"{argument}: expected an integer >= 1"):
+        study.monte_carlo(**{"runs": 2, "processes": 1, argument: bad})
 
 
 def test_table_4_1_reconstruction():

@@ -33,7 +33,7 @@ import numpy as np
 from constrained_control.core.controller import Controller
 from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.core.polytope import Polytope
-from constrained_control.core.validation import FloatArray, as_positive, as_vector
+from constrained_control.core.validation import FloatArray, as_count, as_positive, as_vector
 from constrained_control.robot.velocity import velocity_scalings
 
 
@@ -257,9 +257,7 @@ class _RecedingHorizonFollower(Controller):
         self.desired_velocity = as_positive(desired_velocity, "desired_velocity")
         self.polytope = polytope
         self.sample_time = as_positive(sample_time, "sample_time")
-        if int(horizon) < 1:
-            raise InvalidArgumentError("horizon", "an integer >= 1", horizon)
-        self.horizon = int(horizon)
+        self.horizon = as_count(horizon, "horizon")
         self.input_weight = as_positive(input_weight, "input_weight")
         self.heading_weight = as_positive(heading_weight, "heading_weight", allow_zero=True)
 
@@ -359,8 +357,8 @@ class RecedingHorizonPathFollower(_RecedingHorizonFollower):
         if corner_timing not in ("arc_length", "time"):
             raise InvalidArgumentError("corner_timing", '"arc_length" or "time"', corner_timing)
         self.corner_timing = corner_timing
-        a = float(corner_filter)
-        if not 0.0 <= a < 1.0:
+        a = as_positive(corner_filter, "corner_filter", allow_zero=True)
+        if a >= 1.0:
             raise InvalidArgumentError("corner_filter", "a pole 0 <= corner_filter < 1",
                                        corner_filter)
         self.corner_filter = a
@@ -565,12 +563,8 @@ class NonlinearRecedingHorizonPathFollower(_RecedingHorizonFollower):
     ) -> None:
         self._set_common(path, desired_velocity, polytope, sample_time, horizon, input_weight,
                          heading_weight)
-        if int(max_iterations) < 1:
-            raise InvalidArgumentError("max_iterations", "an integer >= 1", max_iterations)
-        self.max_iterations = int(max_iterations)
-        if int(switch_iterations) < 1:
-            raise InvalidArgumentError("switch_iterations", "an integer >= 1", switch_iterations)
-        self.switch_iterations = int(switch_iterations)
+        self.max_iterations = as_count(max_iterations, "max_iterations")
+        self.switch_iterations = as_count(switch_iterations, "switch_iterations")
         self.tolerance = as_positive(tolerance, "tolerance")
         self._build()
 

@@ -80,7 +80,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from constrained_control.core.errors import InvalidArgumentError
+from constrained_control.core.validation import as_count
 from constrained_control.robot.calibration import (
     AugmentedCalibrationFilter,
     GaussianEstimate,
@@ -389,12 +389,8 @@ def monte_carlo(
     >>> monte_carlo(2, setup=quick)["two_r"].shape
     (2, 513)
     """
-    count = int(runs)
-    if count < 1 or count != runs:
-        raise InvalidArgumentError("runs", "a positive integer", runs)
-    workers = int(processes)
-    if workers < 1 or workers != processes:
-        raise InvalidArgumentError("processes", "a positive integer", processes)
+    count = as_count(runs, "runs")
+    workers = as_count(processes, "processes")
     tasks = [(i, int(seed), setup, bool(baseline)) for i in range(count)]
     if workers == 1 or count == 1:
         rows = [_realization_task(task) for task in tasks]
