@@ -53,6 +53,7 @@ import pandas as pd
 
 from constrained_control.awbt.saturation_model import ModelledSaturationFeedback
 from constrained_control.core.actuator import Actuator
+from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.core.plant import InputSaturatedPlant, Plant
 from constrained_control.core.timebase import Discrete
 from constrained_control.lti.statespace import StateSpace, discretize
@@ -137,6 +138,7 @@ def closed_loop_poles(integral_weight: float = INTEGRAL_WEIGHT) -> np.ndarray:
     return np.sort_complex(np.log(eig) / SAMPLE_TIME)
 
 
+COMMON = "unconstrained pole placement"  # the loop of the second index column
 MAGNITUDE, RATE_FIRST, SATURATION_FIRST = (
     "magnitude", "rate limiter, then saturation", "saturation, then rate limit")
 
@@ -153,27 +155,41 @@ def actuator_chain(
       limiter acts on the command and its output may leave ``[0, 1]``; the saturation follows
       (:class:`~constrained_control.core.plant.InputSaturatedPlant`), and the load of the
       experiment acts behind it, as in every other run.
+
+    Examples
+    --------
+    >>> from constrained_control.studies import double_tank as tank
+    >>> plant, limiter, scenario = actuator_chain(RATE_FIRST, tank.full_experiment(period=250.0))
+    >>> limiter.u_max, limiter.du_max, scenario.loads  # the load moved behind the saturation
+    (array([inf]), array([0.33333333]), [])
+    >>> plant.step(np.zeros(2), np.array([5.0]), 1.0, 600.0).round(4)  # sat(5) - 0.65
+    array([0.0174, 0.0001])
     """
+    both = actuator(rate=True)
     if label == MAGNITUDE:
         return tank.plant(), actuator(rate=False), experiment
     if label == SATURATION_FIRST:
-        return tank.plant(), actuator(rate=True), experiment
+        return tank.plant(), both, experiment
     if label != RATE_FIRST:
-        raise ValueError(label)
-    limiter = Actuator(-np.inf, np.inf, rate_lower=-1 / FULL_CHANGE_TIME,
-                       rate_upper=1 / FULL_CHANGE_TIME)
-    plant = InputSaturatedPlant(tank.plant(), actuator(rate=False),
-                                load=lambda t: experiment.load_array(np.array([t]), 1)[0])
+        raise InvalidArgumentError(
+            "label", f"one of {[MAGNITUDE, RATE_FIRST, SATURATION_FIRST]}", label)
+    limiter = Actuator(-np.inf, np.inf, rate_lower=both.du_min, rate_upper=both.du_max)
+    loads = experiment.loads
+    if callable(loads):
+        raise InvalidArgumentError("experiment", "a scenario with step loads", loads)
+    behind = steps([(0.0, np.zeros(1)), *loads]) if loads else None
+    plant = InputSaturatedPlant(tank.plant(), actuator(rate=False), load=behind)
     return plant, limiter, replace(experiment, loads=[])
 
 
 def _metrics(run: Trajectory, twin: Trajectory, common: Trajectory) -> dict[str, float]:
-    y, yu = run.y[:, 0], twin.y[:, 0]
+    y = run.y[:, 0]
     reference = run.t < PERIOD
+    own = performance_index(y, twin.y[:, 0], run.t)
     return {
         "overshoot (%)": 100 * overshoot(y[reference], final=1.0, initial=0.0),
-        "index (2.190)": performance_index(y, yu, run.t),
-        "index vs unconstrained pole placement": performance_index(
+        "index (2.190)": own,
+        "index vs unconstrained pole placement": own if twin is common else performance_index(
             y, np.interp(run.t, common.t, common.y[:, 0]), run.t),
         "peak output": float(np.max(y[reference])),
     }
@@ -194,9 +210,8 @@ def _mpc_runs(
     return rows, runs, twin
 
 
-def _common_loop(awbt_sample_time: float, experiment: Scenario) -> Trajectory:
+def _common_loop(unconstrained: Any, experiment: Scenario) -> Trajectory:
     """The unconstrained pole-placement loop every index can be taken against."""
-    unconstrained = pole_placement.controllers(awbt_sample_time)["no AWBT"]
     return simulate_unconstrained(tank.plant(), unconstrained, experiment, record_info=False)
 
 
@@ -208,19 +223,21 @@ def comparison(
     ``index (2.190)`` is against each controller's own unconstrained loop; ``index vs
     unconstrained pole placement`` against one common loop, the unconstrained pole-placement
     controller (a second reading of "performance similar to the best AWBT", L1829-1831).
+    ``runs`` holds every run and, under ``COMMON``, that unconstrained loop.
     """
     experiment = tank.full_experiment(period=PERIOD)
     magnitude = actuator(rate=False)
     rows: dict[tuple[str, str], dict[str, float]] = {}
-    runs: dict[str, Trajectory] = {}
-    common = _common_loop(awbt_sample_time, experiment)
+    awbt = pole_placement.controllers(awbt_sample_time)
+    common = _common_loop(awbt["no AWBT"], experiment)
+    runs: dict[str, Trajectory] = {COMMON: common}
     mpcs = {"MPC (integral state)": controller,
             "MPC (disturbance model)": disturbance_model_controller}
     for name, build in mpcs.items():
         more_rows, more_runs, _ = _mpc_runs(name, build, chains, experiment, common)
         rows.update(more_rows)
         runs.update(more_runs)
-    for name, ctrl in pole_placement.controllers(awbt_sample_time).items():
+    for name, ctrl in awbt.items():
         for label in chains:
             plant, limits, scenario = actuator_chain(label, experiment)
             # the AW loop sees the magnitude saturation only (L1832, DETAILS 1.8(c))
@@ -234,14 +251,16 @@ def comparison(
 
 
 def integral_weight_sensitivity(
-    awbt_sample_time: float, weights: tuple[float, ...] = (3e-5, 1e-4, 3e-4, 1e-3, 3e-3)
+    awbt_sample_time: float, weights: tuple[float, ...] = (3e-5, 1e-4, 3e-4, 1e-3, 3e-3),
+    common: Trajectory | None = None,
 ) -> pd.DataFrame:
     """How the guessed ``q_z`` (DETAILS 1.8(b)) moves the integral-state MPC's numbers.
 
     Per weight: the unconstrained step overshoot, the index (2.190) of the unconstrained loop
     against the unconstrained pole-placement loop over the full experiment (the fit criterion
     of ``q_z``), the output at the end of the load window (how much of the load is rejected),
-    and under the Fig 2.27 actuator the overshoot and the magnitude-only index.
+    and under the Fig 2.27 actuator the overshoot and the magnitude-only index. ``common`` is
+    the unconstrained pole-placement loop at ``awbt_sample_time`` if already simulated.
 
     Examples
     --------
@@ -250,7 +269,9 @@ def integral_weight_sensitivity(
     44.3
     """
     experiment = tank.full_experiment(period=PERIOD)
-    common = _common_loop(awbt_sample_time, experiment)
+    if common is None:
+        common = _common_loop(pole_placement.controllers(awbt_sample_time)["no AWBT"],
+                              experiment)
     rows = {}
     for weight in weights:
         def build(limits: Actuator | None = None, weight: float = weight) -> Any:
@@ -383,7 +404,7 @@ def run(quick: bool = False) -> StudyResult:
         ),
         Table(
             "Sensitivity of the integral-state MPC to the guessed q_z (DETAILS 1.8(b))",
-            integral_weight_sensitivity(awbt_sample_time).round(4),
+            integral_weight_sensitivity(awbt_sample_time, common=runs[COMMON]).round(4),
         ),
         Table(
             "Unconstrained MPC closed-loop poles (continuous equivalent, 1/s)",
