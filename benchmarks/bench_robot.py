@@ -110,7 +110,8 @@ def linear_rh(repeat: int, duration: float) -> list[dict[str, Any]]:
     ours = per_step_min(runs)
     follower = RecedingHorizonPathFollower(path, study.DESIRED_VELOCITY, study.LIMITS, SAMPLE_TIME)
     N = follower.horizon
-    # the QP the explicit law solves, rebuilt from the follower's own prediction matrices
+    # the QP the explicit law solves, rebuilt independently here from (4.54)-(4.60) (the
+    # follower precomputes its own gain; the printed first-move agreement checks the two)
     T, v = follower.sample_time, follower.desired_velocity
     A = np.array([[1.0, T * v], [0.0, 1.0]])
     B = np.array([T**2 * v**2 / 2.0, T * v])
