@@ -31,6 +31,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -44,7 +45,7 @@ from constrained_control.core.errors import (
     DimensionError,
     InvalidArgumentError,
 )
-from constrained_control.core.validation import FloatArray, as_matrix
+from constrained_control.core.validation import FloatArray, as_matrix, as_positive
 
 # -- initial conditions ---------------------------------------------------------------------
 
@@ -204,9 +205,10 @@ class FadingTransfer:
     set by (2.82) so that its output equals the applied input: with ``H_cal = J_cal = 1``
     (:func:`history_matrices`) the solution of :func:`bumpless_state` is, in closed form,
     ``d = u_A - u_L`` (computed as such: cheap enough for every sample, and a non-finite
-    sample gives a non-finite ``d`` instead of raising). Afterwards the difference between the two controllers fades out with
-    the time constant ``transfer_time`` instead of jumping. It needs no access to the
-    controllers' internals (any controller, linear or not, a plan, a posture law).
+    sample gives a non-finite ``d`` instead of raising). Afterwards the difference between
+    the two controllers fades out with the time constant ``transfer_time`` instead of
+    jumping. It needs no access to the controllers' internals (any controller, linear or
+    not, a plan, a posture law).
 
     Parameters
     ----------
@@ -230,15 +232,12 @@ class FadingTransfer:
 
     def __post_init__(self) -> None:
         for name in ("sample_time", "transfer_time"):
-            value = getattr(self, name)
-            if (not isinstance(value, (int, float, np.floating, np.integer))
-                    or not np.isfinite(value) or value <= 0):
-                raise InvalidArgumentError(name, "a finite number > 0", value)
+            object.__setattr__(self, name, as_positive(getattr(self, name), name))
 
     @property
     def decay(self) -> float:
         """``lambda = exp(-T / transfer_time)``."""
-        return float(np.exp(-float(self.sample_time) / float(self.transfer_time)))
+        return math.exp(-self.sample_time / self.transfer_time)
 
     def start(self, applied: Any, latent_output: Any) -> FloatArray:
         """``d`` at the switch: (2.82) with ``n_c = 1`` per channel, ``d = u_A - u_L``.

@@ -416,17 +416,17 @@ class TrajectoryExecutor(Controller):
         self.replans = {self._sample_of(e.time): e for e in replans}
         self.rate_changes = {self._sample_of(e.time): e for e in rate_changes}
         self.goal_controller = goal_controller
-        self.transfer_time = transfer_time
+        # validated once, by FadingTransfer; None: no transfer
         self.fading = (None if transfer_time is None
-                       else FadingTransfer(self.sample_time, as_positive(transfer_time,
-                                                                         "transfer_time")))
+                       else FadingTransfer(self.sample_time, transfer_time))
+        self.transfer_time = None if self.fading is None else self.fading.transfer_time
         self._posture: dict[tuple[float, ...], GoalPostureController] = {}
         if goal_controller is not None:
             ratio = goal_controller.period / self.sample_time
             if abs(ratio - round(ratio)) > 1e-9:
                 raise InvalidArgumentError("goal_controller", "a period that is a multiple of "
                                            "sample_time", goal_controller.period)
-            self.posture_controller(plan)  # validates transfer_time
+            self.posture_controller(plan)
         self.handover_distance = as_positive(handover_distance, "handover_distance")
         self.heading_tolerance = as_positive(heading_tolerance, "heading_tolerance")
         self.projection_window = as_positive(projection_window, "projection_window")

@@ -129,11 +129,14 @@ class GoalPostureController(Controller):
             raise InvalidArgumentError("controller", "a period that is a multiple of "
                                        "sample_time", controller.period)
         self.period_samples = round(ratio)
-        self.transfer_time = (None if transfer_time is None
-                              else as_positive(transfer_time, "transfer_time"))
-        self.fading = (None if self.transfer_time is None
-                       else FadingTransfer(self.sample_time, self.transfer_time))
-        self.decay = 0.0 if self.fading is None else self.fading.decay
+        # the one transfer setting: FadingTransfer validates transfer_time and holds lambda
+        self.fading = (None if transfer_time is None
+                       else FadingTransfer(self.sample_time, transfer_time))
+
+    @property
+    def transfer_time(self) -> float | None:
+        """Time constant of the fading transfer state [s] (None: no transfer)."""
+        return None if self.fading is None else self.fading.transfer_time
 
     def _morin_samson(self, state: PostureState, error: FloatArray) -> FloatArray:
         offset = state.sample % self.period_samples
@@ -144,15 +147,11 @@ class GoalPostureController(Controller):
     def initial_state(self, r0: Any, y0: Any, u0: Any = None) -> PostureState:
         error = goal_error(self.target, self._measurement(y0))
         state = PostureState(0, error, np.zeros(2), False)
-        if u0 is None or self.transfer_time is None:
+        if u0 is None or self.fading is None:
             return state
-        return replace(state, transfer=self._transfer(state, error, self._input(u0)))
-
-    def _transfer(self, state: PostureState, error: FloatArray, applied: FloatArray) -> FloatArray:
-        # (2.82) with nc = 1 per wheel: xc = H_cal^-1 (u_A - J_cal e), e = u_MS
-        if self.fading is None:
-            return np.zeros(2)
-        return self.fading.start(applied, self._morin_samson(state, error))
+        # (2.82) with nc = 1 per wheel: xc = H_cal^-1 (u_A - J_cal e) = u_A - u_MS
+        return replace(state, transfer=self.fading.start(self._input(u0),
+                                                         self._morin_samson(state, error)))
 
     def set_active(self, state: PostureState, active: bool) -> PostureState:
         """The Switcher's role call: becoming active starts the first period (4.72) now."""
@@ -166,11 +165,12 @@ class GoalPostureController(Controller):
         error = goal_error(self.target, self._measurement(y))
         applied = self._input(u_applied)
         if not state.active:  # latent: period held at its start, d tracks the applied input
-            transfer = (np.zeros(2) if self.transfer_time is None
-                        else self._transfer(state, error, applied))
+            transfer = (np.zeros(2) if self.fading is None  # (2.82): d = u_A - u_MS
+                        else self.fading.start(applied, self._morin_samson(state, error)))
             return PostureState(0, error, transfer, False)
         held = error if state.sample % self.period_samples == 0 else state.measurement
-        return PostureState(state.sample + 1, held, self.decay * state.transfer, True)
+        transfer = np.zeros(2) if self.fading is None else self.fading.fade(state.transfer)
+        return PostureState(state.sample + 1, held, transfer, True)
 
     def at_period_start(self, state: PostureState) -> bool:
         """Whether the current sample starts a Morin-Samson period (a new measurement)."""
