@@ -67,9 +67,26 @@ def constant_gains(kappa: Any) -> GainLaw:
     return law
 
 
+def _weighted_norm(measurement: Any, weights: FloatArray, exponent: float,
+                   power: float) -> float:
+    """``(sum_j a_j |y_j|^exponent)^power``, the one computation behind both readings of
+    (4.96) (no validation: the public callers check their arguments)."""
+    y = np.abs(np.asarray(measurement, dtype=float))
+    return float(np.sum(weights * y**exponent) ** power)
+
+
 def measurement_norm(measurement: Any, weights: Any = 18.0, p: float = 1.0,
                      q: float = 2.0) -> float:
     """The weighted norm ``||y|| = (sum_j a_j |y_j|^q)^(p/q)`` of (4.96) (reconstruction).
+
+    Parameters
+    ----------
+    measurement : array_like, shape (3,)
+        The measurement ``y``.
+    weights : float or array_like, shape (3,)
+        The weights ``a_j`` (18 in the thesis's simulation).
+    p, q : float
+        The exponents of (4.96) (1 and 2 in the thesis's simulation).
 
     Examples
     --------
@@ -80,12 +97,22 @@ def measurement_norm(measurement: Any, weights: Any = 18.0, p: float = 1.0,
     a = as_vector(weights, "weights", 3)
     p = as_positive(p, "p")
     q = as_positive(q, "q")
-    return float(np.sum(a * np.abs(y) ** q) ** (p / q))
+    return _weighted_norm(y, a, q, p / q)  # (4.96), reconstruction
 
 
 def literal_measurement_norm(measurement: Any, weights: Any = 18.0, p: float = 1.0,
                              q: float = 2.0) -> float:
     """The norm of (4.96) as printed, ``||y|| = (sum_j a_j |y_j|^p)^(1/q)``.
+
+    Parameters
+    ----------
+    measurement : array_like, shape (3,)
+        The measurement ``y``.
+    weights : float or array_like, shape (3,)
+        The weights ``a_j`` (18 in the thesis's simulation).
+    p, q : float
+        The exponents as printed in (4.96): ``p`` on each ``|y_j|``, ``1/q`` on the sum
+        (1 and 2 in the thesis's simulation).
 
     Examples
     --------
@@ -96,7 +123,7 @@ def literal_measurement_norm(measurement: Any, weights: Any = 18.0, p: float = 1
     a = as_vector(weights, "weights", 3)
     p = as_positive(p, "p")
     q = as_positive(q, "q")
-    return float(np.sum(a * np.abs(y) ** p) ** (1.0 / q))
+    return _weighted_norm(y, a, p, 1.0 / q)  # (4.96) as printed
 
 
 def time_varying_gains(
@@ -140,11 +167,10 @@ def time_varying_gains(
         raise InvalidArgumentError("form", "'reconstruction' or 'literal'", form)
 
     def law(measurement: FloatArray) -> FloatArray:
-        y = np.abs(np.asarray(measurement, dtype=float))
         if form == "reconstruction":
-            norm = float(np.sum(a * y**q) ** (p / q))  # (4.96), reconstruction
+            norm = _weighted_norm(measurement, a, q, p / q)  # (4.96), reconstruction
             return np.asarray(k0 * (1.0 - math.exp(-norm)))  # (4.95), reconstruction
-        norm = float(np.sum(a * y**p) ** (1.0 / q))  # (4.96) as printed
+        norm = _weighted_norm(measurement, a, p, 1.0 / q)  # (4.96) as printed
         return np.asarray(k0 * (math.exp(-1.0 / norm) if norm > 0 else 0.0))  # (4.95) as printed
 
     return law
