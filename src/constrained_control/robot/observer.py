@@ -138,9 +138,10 @@ def time_varying_gains(
     * ``form="literal"`` (default; the formulas as printed, minus signs restored):
       ``kappa_i = kappa0_i exp(-1 / ||y||)`` (4.95) with
       ``||y|| = (sum_j a_j |y_j|^p)^(1/q)`` (4.96). With uniform +-1 mm noise on all three
-      measurements it reproduces the thesis's 1.6 mm and the factors 28 and 9 (study
-      ``posture_stabilization``); with noise on ``y2`` alone its gains are tiny
-      (5.8e-4 at 1 mm).
+      measurements it gives an ``x1`` peak of 1.83 mm and median factors 23.3 and 7.3
+      against the thesis's 1.6 mm, 28 and 9 (study ``posture_stabilization``; within its
+      checks' tolerances, not an exact reproduction); with noise on ``y2`` alone its gains
+      are tiny (5.8e-4 at 1 mm).
     * ``form="reconstruction"`` (DETAILS 5.5): ``kappa_i = kappa0_i (1 - exp(-||y||))`` with
       ``||y|| = (sum_j a_j |y_j|^q)^(p/q)``.
 

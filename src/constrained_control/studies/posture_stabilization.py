@@ -16,17 +16,18 @@ i.e. ``exp(-1/sqrt(18 sum |y_j|))``. The law depends on all three measurements, 
 of Figs 4.21-4.22 is taken as uniform +-1 mm on **all three** (``FILTER_NOISE``): Fig 4.22b's
 axis, which holds the norm of the measurement noise, reaches 1.5e-3, while noise on ``y2``
 alone never exceeds 1e-3 (over 100 samples the norm of three uniform components peaks at
-1.43-1.65e-3, of two at 1.25-1.39e-3). With that noise the printed law reproduces the
-thesis's 1.6 mm and the factors 28 and 9 together; with noise on ``y2`` only its gains are
-about 6e-4 and the errors far smaller than the thesis's (0.39 mm, factors 190 and 64).
-DETAILS 5.5's reconstruction ``kappa0 (1 - exp(-sqrt(18 sum y_j^2)))`` runs beside it; it
-too reproduces the thesis with the three-component noise (1.4 mm) but not with ``y2`` only
-(1.08 mm). The identification is not unique: the table of :func:`sensitivity` changes one
-guess at a time (law, ``a_j``, ``kappa0``, noise components and size). Steady state
-(Fig 4.22b) is measured from rest at the origin (``z = z_hat = 0``), samples 1000-1100,
-because with the vanishing gains the transient from Fig 4.20's start decays over hundreds of
-samples; the factors vary several-fold between noise realizations, so the study reports the
-median over seeded realizations and their range.
+1.43-1.65e-3, of two at 1.25-1.39e-3). With that noise the printed law gives an ``x1`` peak
+of 1.83 mm and median factors 23.3 and 7.3 against the thesis's 1.6 mm, 28 and 9: all three
+within the checks' tolerances together, though not reproduced exactly; with noise on ``y2``
+only its gains are about 6e-4 and the errors far smaller than the thesis's (0.39 mm, factors
+190 and 64). DETAILS 5.5's reconstruction ``kappa0 (1 - exp(-sqrt(18 sum y_j^2)))`` runs
+beside it; with the three-component noise it is as close (1.40 mm, factors 22 and 6.9), with
+``y2`` only it is not (1.08 mm, 38 and 14). The identification is not unique: the table of
+:func:`sensitivity` changes one guess at a time (law, ``a_j``, ``kappa0``, noise components
+and size). Steady state (Fig 4.22b) is measured from rest at the origin (``z = z_hat = 0``),
+samples 1000-1100, because with the vanishing gains the transient from Fig 4.20's start
+decays over hundreds of samples; the factors vary several-fold between noise realizations,
+so the study reports the median over seeded realizations and their range.
 
 Examples
 --------
