@@ -246,8 +246,10 @@ class ExecutorState:
     target_speed : float
         First-order law: the path speed set at the last revision [m/s]; between revisions
         ``sdot`` accelerates toward it at the plan's acceleration (physical time, whatever the
-        update period). Second-order law: the saturation cap ``sigma sdot`` set at the last
-        revision (inf while nothing saturates).
+        update period). Unused by the second-order law.
+    speed_cap : float
+        Second-order law: the saturation cap ``sigma sdot`` on the path speed set at the last
+        revision [m/s] (inf while nothing saturates). Unused by the first-order law.
     acceleration : float
         Path acceleration ``sddot`` held since the last revision [m/s^2] (second-order law).
     transfer : numpy.ndarray or None
@@ -274,6 +276,7 @@ class ExecutorState:
     goal: Any
     motion: Any = None
     target_speed: float = 0.0
+    speed_cap: float = math.inf
     acceleration: float = 0.0
     transfer: Any = None
     reference_offset: float = 0.0
@@ -451,8 +454,7 @@ class TrajectoryExecutor(Controller):
             period=1, since_update=0, projection=projection, saturation=1.0,
             lowest_saturation=1.0, event="", posture_start=-1,
             goal=self._goal_start(self.plan, r0, posture),
-            motion=self._motion_start(self.plan, posture),
-            target_speed=math.inf if self.path_speed_law == "second_order" else 0.0)
+            motion=self._motion_start(self.plan, posture))
 
     def output(self, state: ExecutorState, r: Any, y: Any) -> FloatArray:
         return self._command(state, self._measurement(y))[0]
@@ -558,13 +560,19 @@ class TrajectoryExecutor(Controller):
         # after a re-planning: u = u_new + d, d fading (FadingTransfer, (2.82)); at the switch
         # the sum is the applied input, inside the limits; afterwards it is kept inside (4.45)
         wheels = wheels + state.transfer
-        if self.scaling and self.polytope is not None:
-            body = body_from_wheels(wheels, self.wheel_base)
-            if np.any(body != 0.0):
-                with np.errstate(over="ignore"):
-                    scale = min(1.0, self.polytope.largest_scaling(body))
-                wheels, gamma = scale * wheels, gamma * scale
-        return wheels, gamma
+        scale = self._polytope_scale(body_from_wheels(wheels, self.wheel_base))
+        return scale * wheels, gamma * scale
+
+    def _polytope_scale(self, body: FloatArray) -> float:
+        """``gamma = min(1, largest scaling of (v, omega) inside the polytope)`` (4.45).
+
+        1 without scaling or for a zero command; ``gamma (v, omega)`` keeps the direction
+        (4.42).
+        """
+        if not self.scaling or self.polytope is None or not np.any(body != 0.0):
+            return 1.0
+        with np.errstate(over="ignore"):
+            return min(1.0, self.polytope.largest_scaling(body))  # (4.45)
 
     def _motion_command(self, state: ExecutorState,
                         posture: FloatArray) -> tuple[FloatArray, float]:
@@ -581,10 +589,8 @@ class TrajectoryExecutor(Controller):
             ratio = 1.0 if v_max >= state.speed else v_max / max(state.speed, 1e-12)
             return wheels_from_body(body, self.wheel_base), ratio
         body = self._body_command(state, posture)
-        gamma = 1.0
-        if self.scaling and self.polytope is not None and np.any(body != 0.0):
-            with np.errstate(over="ignore"):
-                gamma = min(1.0, self.polytope.largest_scaling(body))  # (4.45)
+        gamma = self._polytope_scale(body)
+        if gamma != 1.0:
             body = gamma * body  # (4.42) same direction, inside the polytope
         return wheels_from_body(body, self.wheel_base), gamma  # (4.28)
 
@@ -599,7 +605,7 @@ class TrajectoryExecutor(Controller):
         plan, mode, event = state.plan, state.mode, ""
         position, speed, elapsed = state.position, state.speed, state.elapsed
         period, since = state.period, state.since_update + 1
-        target_speed = state.target_speed
+        target_speed, cap = state.target_speed, state.speed_cap
         posture_start, goal = state.posture_start, state.goal
 
         if mode == "posture":
@@ -634,8 +640,7 @@ class TrajectoryExecutor(Controller):
                 speed = target_speed = 0.0
             elif mode in ("pause", "avoid") and not blocked:
                 mode, event = "follow", "resume"
-                if self.path_speed_law == "second_order":
-                    target_speed = math.inf  # no saturation cap yet: restart at a per second
+                cap = math.inf  # second-order law: no saturation cap yet, restart at a per second
                 if self.execution != "time":  # continue at the robot's progress, same plan
                     position = max(position, projection)
         if (mode == "follow" and position >= plan.path.length - 1e-3
@@ -663,8 +668,8 @@ class TrajectoryExecutor(Controller):
         elif mode == "follow" and self.path_speed_law == "second_order":
             position, offset = self._path_based(position, offset, projection, since >= period,
                                                 period)
-            position, speed, acceleration, target_speed = self._second_order(
-                plan, position, speed, target_speed, projection, lowest, since, period,
+            position, speed, acceleration, cap = self._second_order(
+                plan, position, speed, cap, projection, lowest, since, period,
                 self._admissible_speed(plan, position, posture))
         elif mode == "follow":
             a = plan.profile.criteria.acceleration
@@ -696,7 +701,8 @@ class TrajectoryExecutor(Controller):
             elapsed=elapsed, period=period, since_update=since, projection=projection,
             saturation=float(sigma), lowest_saturation=float(lowest), event=event,
             posture_start=posture_start, goal=goal, motion=motion,
-            target_speed=float(target_speed), acceleration=float(acceleration),
+            target_speed=float(target_speed), speed_cap=float(cap),
+            acceleration=float(acceleration),
             transfer=transfer, reference_offset=float(offset))
 
     def _path_based(self, position: float, offset: float, projection: float,
@@ -754,8 +760,7 @@ class TrajectoryExecutor(Controller):
 
     def _second_order(self, plan: Plan, position: float, speed: float, cap: float,
                       projection: float, lowest: float, since: int,
-                      period: int,
-                      admissible: float = math.inf) -> tuple[float, float, float, float]:
+                      period: int, admissible: float) -> tuple[float, float, float, float]:
         """One sample of the second-order path velocity controller (Dahl and Nielsen 1990).
 
         The path acceleration ``w`` (constant over the sample, ``(s, sdot)`` integrated
