@@ -3,8 +3,10 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.studies import posture_stabilization as study
 
 
@@ -35,6 +37,18 @@ def test_sensitivity_rows_obey_the_scaling_of_the_printed_norm():
             == pytest.approx(math.sqrt(2), rel=0.02))
     # with noise on y2 alone the printed law's gains are tiny (about 6e-4): far smaller errors
     assert frame.loc["as printed, noise on y2 only", "sup x1 time-varying [mm]"] < 0.6
+
+
+def test_sensitivity_reuses_the_study_runs_without_changing_the_table():
+    # the study's setting (rng [4022, seed], +-1 mm on y1-y3) is the same simulation in
+    # filtering() and in the sensitivity table: read from filtering()'s rows, the table is equal
+    steady = (200, 300)
+    rows = study.filtering(2, steady)["rows"]
+    simulated = study.sensitivity(seeds=2, steady=steady)
+    reused = study.sensitivity(seeds=2, steady=steady, study_rows=rows)
+    pd.testing.assert_frame_equal(reused, simulated, check_exact=True)
+    with pytest.raises(InvalidArgumentError, match="study_rows"):
+        study.sensitivity(seeds=3, steady=steady, study_rows=rows)  # seed 2 is missing
 
 
 @pytest.mark.slow

@@ -45,6 +45,7 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
+from constrained_control.core.errors import InvalidArgumentError
 from constrained_control.robot.observer import (
     PostureObserver,
     closed_loop,
@@ -205,26 +206,69 @@ SENSITIVITY: tuple[tuple[str, Any, tuple[int, ...], float, bool], ...] = (
 )
 
 
-def sensitivity(seeds: int, steady: tuple[int, int] = (1000, 1100)) -> pd.DataFrame:
+# rows of SENSITIVITY that are runs of filtering() (same law, noise and seeds), by the name of
+# the filter there: with filtering()'s rows at hand they are not simulated again
+_FILTERING_RUNS = {
+    "as printed, noise on y1-y3, 1 mm (the study)": "time-varying",
+    "DETAILS reconstruction, noise on y1-y3": "time-varying, DETAILS reconstruction",
+}
+
+
+def sensitivity(seeds: int, steady: tuple[int, int] = (1000, 1100),
+                study_rows: pd.DataFrame | None = None) -> pd.DataFrame:
     """Factors and ``x1`` peaks when one guessed quantity of Fig 4.22 changes.
 
     Each row changes the gain law (form, ``a_j``, ``kappa0``, evaluated on ``y(k)`` instead
     of ``y(k+1)``) or the noise (components, bound) of the study's setting; medians and
     ranges over ``seeds`` seeded realizations, peaks the largest over all of them.
+
+    Parameters
+    ----------
+    seeds : int
+        Noise realizations ``0 .. seeds - 1`` (generator ``[4022, seed]``, as :func:`filtering`).
+    steady : tuple of int
+        Window of samples ``[start, stop)`` the errors and peaks are taken over.
+    study_rows : pandas.DataFrame, optional
+        The ``rows`` of :func:`filtering` run with the same ``steady`` and at least ``seeds``
+        seeds. The study's setting (uniform +-1 mm on y1-y3: no filtering, constant gains and
+        both gain laws) is then read from them instead of simulated again; the table is the
+        same.
     """
     start, stop = steady
     window = slice(start, stop)
+    study_noise = (FILTER_NOISE, NOISE_BOUND)
+    if study_rows is not None:
+        missing = sorted(set(range(seeds)) - {int(seed) for seed in study_rows["seed"]})
+        if missing:
+            raise InvalidArgumentError("study_rows", f"rows of filtering() for seeds 0-{seeds - 1}",
+                                       f"no rows for seeds {missing}")
     frames: dict[str, list[dict[str, Any]]] = {label: [] for label, *_ in SENSITIVITY}
     for seed in range(seeds):
         for noise in dict.fromkeys((components, bound) for _, _, components, bound, _ in
                                    SENSITIVITY):
-            e = filter_noise(np.random.default_rng([4022, seed]), stop + 1, *noise)
-            base = _window_rows(_runs(e, {}), window, seed=seed)  # none and constant, shared
+            known: dict[str, dict[str, Any]] = {}
+            if study_rows is not None and noise == study_noise:
+                records = study_rows[study_rows["seed"] == seed].to_dict("records")
+                known = {str(row["filter"]): row for row in records}
+            e = None
+            if known:
+                base = [known["none"], known["constant (0.2)"]]
+            else:
+                e = filter_noise(np.random.default_rng([4022, seed]), stop + 1, *noise)
+                base = _window_rows(_runs(e, {}), window, seed=seed)  # none and constant, shared
             for label, law, components, bound, previous in SENSITIVITY:
-                if (components, bound) == noise:
-                    tv = closed_loop(CONTROLLER, np.zeros(3), e, PostureObserver(CONTROLLER, law),
-                                     np.zeros(3), gains_from_previous=previous)
-                    frames[label] += base + _window_rows({"tv": tv}, window, seed=seed)
+                if (components, bound) != noise:
+                    continue
+                if known and label in _FILTERING_RUNS:
+                    tv = [{**known[_FILTERING_RUNS[label]], "filter": "tv"}]
+                else:
+                    if e is None:
+                        e = filter_noise(np.random.default_rng([4022, seed]), stop + 1, *noise)
+                    loop = closed_loop(CONTROLLER, np.zeros(3), e,
+                                      PostureObserver(CONTROLLER, law), np.zeros(3),
+                                      gains_from_previous=previous)
+                    tv = _window_rows({"tv": loop}, window, seed=seed)
+                frames[label] += base + tv
     rows = []
     for label, frame in frames.items():
         data = pd.DataFrame(frame)
@@ -293,7 +337,7 @@ def run(quick: bool = False) -> StudyResult:
     ours["sup x1(k+1/2) no filtering [mm]"] = 1e3 * float(sup["none"].max())
     ours["sup x1(k+1/2) time-varying gains [mm]"] = 1e3 * float(sup["time-varying"].max())
     ours["sup x1(k+1/2) constant gains [mm]"] = 1e3 * float(sup["constant (0.2)"].max())
-    sens = sensitivity(4 if quick else 20)
+    sens = sensitivity(4 if quick else 20, study_rows=frame)  # the study's runs reused
     notes.append(
         f"Fig 4.22 factors over {seeds} noise realizations (uniform +-1 mm on y1, y2, y3; "
         "steady state, samples 1000-1100; gain law (4.95)-(4.96) as printed): "
