@@ -127,24 +127,53 @@ def fly(seed: int = 1, transfer_time: float | None = TRANSFER_TIME,
             "executor": executor, "posture": posture}
 
 
+def _commanded(run: dict[str, Any]) -> np.ndarray:
+    """Commanded wheel velocities: pulse rate times calibrated gain [m/s]."""
+    traj = run["trajectory"]
+    gamma_r = np.asarray(traj.info["gamma_r"], dtype=float)
+    gains = np.column_stack([gamma_r * run["nominal"].right_gain,
+                             2 * run["nominal"].average_gain - gamma_r * run["nominal"].right_gain])
+    return np.asarray(traj.u_cmd * gains)
+
+
 def wheel_velocities(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     """Commanded (pulse rate times calibrated gain) and true wheel velocities [m/s]."""
     traj = run["trajectory"]
-    gains = np.column_stack([traj.info["gamma_r"] * run["nominal"].right_gain,
-                             2 * run["nominal"].average_gain
-                             - traj.info["gamma_r"] * run["nominal"].right_gain])
-    commanded = traj.u_cmd * gains
     p = run["robot"].parameters
     true = traj.x[:, 5:7] * np.array([p.right_radius, p.left_radius])
-    return commanded, true
+    return _commanded(run), true
 
 
 def handover_jump(run: dict[str, Any]) -> float:
-    """Largest wheel-speed change at the first sample under posture stabilization [m/s]."""
+    """Largest wheel-speed change at the first sample under posture stabilization [m/s].
+
+    Parameters
+    ----------
+    run : dict
+        The output of :func:`fly` (it needs ``"trajectory"``, with ``u_cmd`` and the info
+        ``"event"`` and ``"gamma_r"``, and ``"nominal"``).
+
+    Returns
+    -------
+    float
+        ``max_i |u_i(k) - u_i(k - 1)|`` of the commanded wheel velocities, ``k`` the sample
+        after the ``"goal"`` event (the posture controller's first command); inf without the
+        hand-over.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> gain = nominal_odometry().right_gain             # m/s per pulse rate
+    >>> wheels = np.array([[0.10, 0.10], [0.10, 0.10], [0.12, 0.09]])  # m/s
+    >>> traj = SimpleNamespace(u_cmd=wheels / gain,
+    ...                        info={"event": ["", "goal", ""], "gamma_r": np.ones(3)})
+    >>> round(handover_jump({"trajectory": traj, "nominal": nominal_odometry()}), 6)
+    0.02
+    """
     events = [str(e) for e in run["trajectory"].info["event"]]
     if "goal" not in events:
         return math.inf
-    commanded, _ = wheel_velocities(run)
+    commanded = _commanded(run)
     k = events.index("goal") + 1
     return float(np.abs(commanded[k] - commanded[k - 1]).max())
 
