@@ -484,6 +484,12 @@ class NonlinearFollowerState(FollowerState):
         the shifted previous plan was used instead of a solution.
     iterations : int
         Solver iterations of that sample.
+
+    Examples
+    --------
+    >>> state = NonlinearFollowerState(0, np.zeros(10), np.ones(10))   # as initial_state
+    >>> state.status, state.iterations, state.corner_estimate
+    ('initial', 0, inf)
     """
 
     status: str = "initial"

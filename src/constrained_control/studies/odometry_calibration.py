@@ -664,6 +664,16 @@ def sensitivity(
         One row per variant: the factors of ``gamma_a``, ``gamma_r``, ``gamma_b`` counted from
         the uncalibrated parameters (thesis 54, 75, 81), ``gamma_r`` counted from the step-2
         start, the one-step filter's factors, and the median final step-1 error of the run.
+
+    Examples
+    --------
+    One run of the study's setting (the study runs 20 per variant):
+
+    >>> table = sensitivity(runs=1, variants={"reconstruction": SETUP})
+    >>> table.index.tolist()
+    ['reconstruction']
+    >>> bool(table.loc["reconstruction", "gamma_a (54)"] > 10.0)   # step 1 calibrates
+    True
     """
     rows = []
     for label, setup in (SENSITIVITY_VARIANTS if variants is None else variants).items():

@@ -141,7 +141,14 @@ def table_4_3(periods: int, seed: int = 43) -> pd.DataFrame:
 
 def filter_noise(rng: np.random.Generator, samples: int, components: tuple[int, ...] = (0, 1, 2),
                  bound: float = NOISE_BOUND) -> np.ndarray:
-    """Uniform measurement errors ``|e_j| <= bound`` on the given components, (samples, 3)."""
+    """Uniform measurement errors ``|e_j| <= bound`` on the given components, (samples, 3).
+
+    Examples
+    --------
+    >>> e = filter_noise(np.random.default_rng(0), 4, components=(1,))   # y2 only
+    >>> e.shape, bool(np.all(e[:, [0, 2]] == 0.0)), bool(np.all(np.abs(e[:, 1]) <= 1e-3))
+    ((4, 3), True, True)
+    """
     e = np.zeros((samples, 3))
     e[:, list(components)] = rng.uniform(-bound, bound, (samples, len(components)))
     return e
@@ -233,6 +240,17 @@ def sensitivity(seeds: int, steady: tuple[int, int] = (1000, 1100),
         seeds. The study's setting (uniform +-1 mm on y1-y3: no filtering, constant gains and
         both gain laws) is then read from them instead of simulated again; the table is the
         same.
+
+    Examples
+    --------
+    A single realization over a short window (the study uses 20 over samples 1000-1100):
+
+    >>> table = sensitivity(1, steady=(20, 30))
+    >>> table.shape, table.index[0]
+    ((12, 7), 'as printed, noise on y1-y3, 1 mm (the study)')
+    >>> factor = table["none / time-varying (median)"]   # the printed law's gains are tiny
+    >>> bool(factor["as printed, noise on y2 only"] > factor.iloc[0])   # with y2-only noise
+    True
     """
     start, stop = steady
     window = slice(start, stop)
