@@ -108,3 +108,30 @@ def test_validation_names_the_argument():
         Polyline([[0, 0]])
     with pytest.raises(InvalidArgumentError, match="corner_speed"):
         TaskCriteria(0.2, 0.3, 0.1)
+
+
+def test_landing_speed_solves_the_fixed_point_on_random_profiles():
+    """landing_speed (closed form, piece by piece) against SciPy's brentq on
+    x - phi v_n(s0 + h x) = 0, over random profiles with corners, start speeds, creep floors,
+    positions up to past the end, steps and lead factors; the root is unique (x above it
+    overshoots the profile, below it does not)."""
+    from scipy.optimize import brentq
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        length = rng.uniform(0.2, 4.0)
+        corners = tuple(sorted(rng.uniform(0.0, length, rng.integers(0, 4))))
+        criteria = TaskCriteria(rng.uniform(0.1, 0.4), rng.choice([0.0, rng.uniform(0, 0.1)]),
+                                rng.uniform(0.05, 1.0), creep_speed=rng.uniform(0.001, 0.05))
+        profile = VelocityProfile(length, corners, criteria,
+                                  start_speed=rng.choice([0.0, rng.uniform(0.0, 0.3)]))
+        s0, h = rng.uniform(0.0, 1.05 * length), rng.choice([0.0, rng.uniform(0.0, 0.1)])
+        phi = rng.choice([1.0, rng.uniform(0.0, 1.0)])
+        x = profile.landing_speed(s0, h, phi)
+
+        def miss(z, s0=s0, h=h, phi=phi, profile=profile):
+            return z - phi * profile.speed(s0 + h * z)
+
+        reference = brentq(miss, 0.0, 1.0, xtol=1e-15) if miss(0.0) < 0.0 else 0.0
+        assert x == pytest.approx(reference, abs=1e-13)
+        assert miss(x + 1e-9) > 0.0 and (x == 0.0 or miss(x - 1e-9) < 0.0)

@@ -767,6 +767,10 @@ class TrajectoryExecutor(Controller):
         exactly) is the one that lands on the goal speed at the next sample,
         ``sdot + T w = g(s + T sdot + T^2 w / 2)`` with
         ``g(s) = min(v_n(s) phi, cap, admissible)``, within ``[-a, a]`` (and ``sdot >= 0``).
+        In closed form: with ``x = sdot + T w`` the position at the next sample is
+        ``s + T (sdot + x) / 2``, and :meth:`VelocityProfile.landing_speed` solves
+        ``x = phi v_n(s + T sdot / 2 + T x / 2)`` piece by piece (``v_n^2`` is linear in ``s``
+        on every piece); the constant limits ``cap`` and ``admissible`` enter by a min.
         The cap (saturation feedback) is revised every ``period`` samples.
         Returns ``(s, sdot, w, cap)``.
         """
@@ -777,24 +781,10 @@ class TrajectoryExecutor(Controller):
             # saturation feedback of Fig 3.2: while saturated, the speed the actuators gave
             cap = lowest * speed if lowest < 1.0 - 1e-9 else math.inf
         phi = self._lead_factor(position, projection) if self.execution == "path_velocity" else 1.0
-
-        def miss(w: float) -> float:  # increasing in w (|d g/ds| T / 2 < 1 on every piece)
-            ahead = position + dt * speed + 0.5 * dt * dt * w
-            return speed + dt * w - min(profile.speed(ahead) * phi, cap, admissible)
-
-        low, high = max(-a, -speed / dt), a
-        if miss(high) <= 0.0:
-            w = high  # cannot reach the goal within a sample: the plan's acceleration
-        elif miss(low) >= 0.0:
-            w = low  # braking at the plan's deceleration (or to rest)
-        else:
-            for _ in range(40):  # bisection: |w - w*| < 2 a / 2^40
-                middle = 0.5 * (low + high)
-                if miss(middle) > 0.0:
-                    high = middle
-                else:
-                    low = middle
-            w = 0.5 * (low + high)
+        goal = min(profile.landing_speed(position + 0.5 * dt * speed, 0.5 * dt, phi), cap,
+                   admissible)
+        # within the plan's acceleration, and never below rest
+        w = min(a, max(-a, -speed / dt, (goal - speed) / dt))
         new_speed = max(0.0, speed + dt * w)
         new_position = position + 0.5 * dt * (speed + new_speed)  # exact for constant w
         return min(plan.path.length, new_position), new_speed, w, cap

@@ -264,37 +264,65 @@ class VelocityProfile:
             v = min(v, math.sqrt(c.corner_speed**2 + 2.0 * a * abs(s - corner)))
         return max(v, min(c.creep_speed, math.sqrt(2.0 * a * (self.length - s))))
 
-    def acceleration(self, s: float) -> float:
-        """Nominal path acceleration ``d/dt v_n = v_n'(s) v_n(s) = d/ds (v_n^2 / 2)`` [m/s^2].
+    def landing_speed(self, start: float, step: float, scale: float = 1.0) -> float:
+        """The speed ``x >= 0`` that lands on the profile: ``x = scale v_n(start + step x)``.
 
-        Every piece of the profile has ``v^2`` linear in ``s``, so this is ``+a`` (speeding
-        up), ``-a`` (braking for a corner or the end) or 0 (cruise, creep), the piece active at
-        ``s`` (the one that gives ``v_n(s)``; at a kink the one taken for larger ``s``).
+        Closed form from the pieces of the profile: every piece has ``v^2`` linear in ``s``
+        (``v_0^2 + 2 a s``, ``v_c^2 + 2 a |s - s_c|``, ``2 a (L - s)``) or constant (cruise,
+        creep), so on each piece ``x^2 = scale^2 (alpha + beta (start + step x))`` is a
+        quadratic with one admissible root; the mins and maxes of ``v_n`` combine the roots
+        by the same mins and maxes. Exact: ``x > scale v_n(start + step x)`` holds exactly
+        for the ``x`` above the returned value, below it ``x <= scale v_n(...)``.
+
+        Parameters
+        ----------
+        start : float
+            Arc length at ``x = 0`` [m], ``>= 0``.
+        step : float
+            Arc length travelled per unit of ``x`` [s], ``>= 0``; for a sample ``T`` with
+            constant acceleration from ``sdot`` to ``x``, ``start = s + T sdot / 2`` and
+            ``step = T / 2``.
+        scale : float
+            ``>= 0``, a factor on the profile (the lead factor ``phi`` of the executor).
+
+        Returns
+        -------
+        float
+            ``x`` [m/s].
 
         Examples
         --------
         >>> profile = VelocityProfile(1.0, [], TaskCriteria(0.2, 0.0, 0.1))
-        >>> profile.acceleration(0.1), profile.acceleration(0.5), profile.acceleration(0.95)
-        (0.1, 0.0, -0.1)
+        >>> x = profile.landing_speed(0.01, 0.02)     # on the acceleration piece
+        >>> round(x, 6), round(x - profile.speed(0.01 + 0.02 * x), 15)
+        (0.046766, 0.0)
         """
-        s = float(s)
-        if s >= self.length:
-            return 0.0
+        s0, h, phi = float(start), float(step), float(scale)
         c = self.criteria
         a = c.acceleration
-        pieces = [(c.cruise_speed, 0.0),
-                  (math.sqrt(self.start_speed**2 + 2.0 * a * max(s, 0.0)), a),
-                  (math.sqrt(2.0 * a * (self.length - s)), -a)]
+        q = phi * phi
+
+        def root(alpha: float, beta: float) -> float:
+            # x >= 0 with x^2 = phi^2 (alpha + beta (s0 + h x)): x^2 - B x - C = 0
+            # the larger root (a rising piece reached only beyond a kink may have C < 0: the
+            # kink lies between the roots); none >= 0 on a falling piece past its end
+            B, C = q * beta * h, q * (alpha + beta * s0)
+            if B < 0.0:
+                if C <= 0.0:
+                    return 0.0
+                return C / (math.sqrt(0.25 * B * B + C) - 0.5 * B)  # no cancellation
+            return 0.5 * B + math.sqrt(max(0.25 * B * B + C, 0.0))
+
+        end = root(2.0 * a * self.length, -2.0 * a)                  # sqrt(2 a (L - s))
+        lowest = min(phi * c.cruise_speed, end,
+                     root(self.start_speed**2, 2.0 * a))             # sqrt(v_0^2 + 2 a s)
         for corner in self.corner_positions:
-            pieces.append((math.sqrt(c.corner_speed**2 + 2.0 * a * abs(s - corner)),
-                           a if s >= corner else -a))
-        # the smallest speed wins; among equal ones (a kink) the smallest acceleration, which
-        # is the piece that is active just after s
-        speed, value = min(pieces, key=lambda p: (p[0], p[1]))
-        creep = min(c.creep_speed, math.sqrt(2.0 * a * (self.length - s)))
-        if creep > speed:
-            return 0.0 if creep == c.creep_speed else -a
-        return value
+            vc2 = c.corner_speed**2
+            # before the corner (v^2 falls with s) while x still reaches ahead of the corner
+            before = s0 < corner and (h == 0.0 or (corner - s0) / h > phi * c.corner_speed)
+            lowest = min(lowest, root(vc2 + 2.0 * a * corner, -2.0 * a) if before
+                         else root(vc2 - 2.0 * a * corner, 2.0 * a))
+        return max(lowest, min(phi * c.creep_speed, end))  # the creep floor before the end
 
     def speeds(self, positions: Any) -> FloatArray:
         """``v_n`` at several arc lengths."""
