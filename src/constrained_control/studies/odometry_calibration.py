@@ -57,12 +57,13 @@ reading (the study's table shows both):
   of ``(k_r - k_l) / 2``, also 2/3 %, which makes the factor about ``gamma_a`` (ours 40 against
   the thesis's 75): with these error draws the thesis is unlikely to have counted that way.
 
-The Fig 4.2 check treats the thesis's one realization (0.004 %) as one draw: it holds when the
-value lies inside the 5-95 % range of our single realizations' final errors. The final error is
+Fig 4.2 has two checks: the thesis's one realization (0.004 %) as one draw (inside the 5-95 %
+range of our single realizations' final errors: holds), and against our median realization
+(about 0.0105 %: fails). The final error is
 noise limited and independent of the start, so a median realization ends at about 0.85
 ``S_a(M)``, and the thesis's own factor 54 implies about 0.010 %: the plotted realization is a
-lucky one (about 1 in 5 of ours end at or below it), and comparing medians would set Fig 4.2
-against Fig 4.3.
+lucky one (about 1 in 5 of ours end at or below it): with any camera noise that keeps Fig 4.3's
+factor, the median check fails.
 
 Examples
 --------
@@ -494,6 +495,8 @@ def run(quick: bool = False, processes: int | None = None) -> StudyResult:
     low, high = np.percentile(np.concatenate([final_a, finals42]), [5.0, 95.0])
     ours["Fig 4.2 final |epsilon_a| 0.004 % inside our 5-95 % range of realizations"] = (
         "yes" if low <= 0.004 <= high else "no")
+    ours["Fig 4.2 final |epsilon_a| from 2 %, median realization [%]"] = float(
+        np.median(finals42))
     notes.append(
         f"Fig 4.2: the plotted realization ends at {100 * abs(fig42['epsilon_a'][-1]):.4f} %; "
         f"over {len(finals42)} realizations from 2 % the final error ranges "
@@ -504,9 +507,10 @@ def run(quick: bool = False, processes: int | None = None) -> StudyResult:
         "the thesis's 0.004 %. The thesis's own factor 54 on S_a(0) = 2/3 % (errors up to 2 % "
         "on k_r and k_l) means S_a(M) = 0.0123 %, whose median single realization is about "
         "0.85 x 0.0123 = 0.010 % for a Gaussian final error: its plotted 0.004 % is a lucky "
-        "draw (about 1 in 5). The check therefore treats it as one draw: it holds when "
-        f"0.004 % lies inside the 5-95 % range of our final errors ({low:.4f}-{high:.4f} %, "
-        "the Monte Carlo runs and the realizations from 2 %); the median is not compared."
+        "draw (about 1 in 5). Two checks say so: as one draw it lies inside the 5-95 % range of "
+        f"our final errors ({low:.4f}-{high:.4f} %, the Monte Carlo runs and the realizations "
+        "from 2 %); the median realization is also compared with it, and that check fails "
+        "(a deviation the thesis's own Fig 4.3 implies)."
     )
     uncalibrated = mc["uncalibrated"]  # (4.22) of the nominal parameters, before step 1
     ours["Fig 4.6 improvement of gamma_r, S(uncalibrated)/S(M)"] = improvement(
