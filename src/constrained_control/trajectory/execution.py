@@ -22,10 +22,13 @@ saturation feedback of Figs 3.2 and 3.4. Three ways to advance the path paramete
         w: sdot(k+1) = min( v_n(s(k+1)) phi(lead),  cap,  sdot_adm ),  within [-a, a]
 
     i.e. the constant path acceleration that lands on the goal speed at the next sample,
-    within the plan's acceleration ``a``. Without saturation the goal is the profile, and
-    since every piece of ``v_n`` has ``v_n^2`` linear in ``s``, ``sdot = v_n(s)`` at every
-    sample: the plan's time law (tested to 4e-14). The saturation feedback of Fig 3.2 acts
-    through ``cap = sigma sdot`` (revised every ``period`` samples) with the measured ratio
+    within the plan's acceleration ``a``, in closed form (every piece of ``v_n`` has ``v_n^2``
+    linear in ``s``:
+    :meth:`~constrained_control.trajectory.generation.VelocityProfile.landing_speed`).
+    Without saturation the goal is the profile, so ``sdot = v_n(s)`` at every sample: the
+    plan's time law (the test asserts 1e-12; measured 3e-15). The saturation feedback of
+    Fig 3.2 acts through ``cap = sigma sdot`` (revised every ``period`` samples) with the
+    measured ratio
     ``sigma = gamma min_i(u_applied,i / u_cmd,i)`` (``gamma``: velocity scaling (4.45)), and
     through Dahl and Nielsen's admissible interval: the tracking law is affine in ``sdot``, so
     the limits ``P u <= q`` give the largest admissible ``sdot_adm`` (errors frozen over the
@@ -768,9 +771,10 @@ class TrajectoryExecutor(Controller):
         ``sdot + T w = g(s + T sdot + T^2 w / 2)`` with
         ``g(s) = min(v_n(s) phi, cap, admissible)``, within ``[-a, a]`` (and ``sdot >= 0``).
         In closed form: with ``x = sdot + T w`` the position at the next sample is
-        ``s + T (sdot + x) / 2``, and :meth:`VelocityProfile.landing_speed` solves
-        ``x = phi v_n(s + T sdot / 2 + T x / 2)`` piece by piece (``v_n^2`` is linear in ``s``
-        on every piece); the constant limits ``cap`` and ``admissible`` enter by a min.
+        ``s + T (sdot + x) / 2``, and
+        :meth:`~constrained_control.trajectory.generation.VelocityProfile.landing_speed`
+        solves ``x = phi v_n(s + T sdot / 2 + T x / 2)`` piece by piece (``v_n^2`` is linear
+        in ``s`` on every piece); the constant limits ``cap`` and ``admissible`` enter by a min.
         The cap (saturation feedback) is revised every ``period`` samples.
         Returns ``(s, sdot, w, cap)``.
         """
