@@ -65,3 +65,13 @@ def test_nan_command_holds_previous_input():
     act = Actuator(-1.0, 1.0)
     np.testing.assert_array_equal(act.apply([np.nan], [0.4], 0.1), [0.4])
     np.testing.assert_array_equal(act.apply([np.nan]), [0.0])
+
+
+def test_as_positive_rejects_booleans_by_name():
+    # True would otherwise be read as 1.0 (e.g. a sample time or a transfer time of 1 s)
+    from constrained_control.core.errors import ArgumentTypeError
+    from constrained_control.core.validation import as_positive
+
+    with pytest.raises(ArgumentTypeError, match="transfer_time"):
+        as_positive(True, "transfer_time")
+    assert as_positive(0.5, "transfer_time") == 0.5

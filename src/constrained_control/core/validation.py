@@ -127,6 +127,8 @@ def as_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
     >>> as_positive(0.5, "sample_time")
     0.5
     """
+    if isinstance(value, bool | np.bool_):  # True would otherwise be read as 1.0
+        raise ArgumentTypeError(name, "a real number (not a boolean)", value)
     try:
         number = float(value)
     except (TypeError, ValueError) as exc:
