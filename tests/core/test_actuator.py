@@ -1,6 +1,7 @@
 """Actuator invariants (1.2)-(1.3), tested over random limits and commands."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
