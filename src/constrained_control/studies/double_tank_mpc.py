@@ -411,6 +411,8 @@ def run(quick: bool = False) -> StudyResult:
             pd.DataFrame({"pole": [f"{p:.4f}" for p in poles]}),
         ),
     ]
+    mpc_os = value("MPC (integral state)", both, "overshoot (%)")
+    ms_os = value("AWBT Ms", both, "overshoot (%)")
     notes = [
         f"AWBT loops at {awbt_sample_time} s; MPC at {SAMPLE_TIME} s.",
         "Fig 2.27's actuator is read as a rate limiter followed by the magnitude saturation "
@@ -428,6 +430,10 @@ def run(quick: bool = False) -> StudyResult:
         "the load unrejected after 250 s: no q_z gives both.",
         "MPC (disturbance model) gets integral action from an estimated input disturbance "
         "instead; it overshoots less than the AWBT designs and rejects the load fully.",
+        "Which AWBT design Fig 2.27 shows is not stated (DETAILS 1.8(c): Mc, or Ms). Against "
+        "Ms, the slowest-poles design the summary recommends, the integral-state MPC does "
+        f"overshoot less under the rate limiter ({mpc_os:.1f} % against {ms_os:.1f} %); the "
+        "checks use Mc, the best design of Table 2.9.",
     ]
     result = StudyResult.from_reference(
         "double_tank_mpc", ours, tables=tables, figures=_figures(runs, constrained), notes=notes
