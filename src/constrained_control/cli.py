@@ -617,6 +617,11 @@ def _summary_table(outcomes: Sequence[StudyOutcome]) -> Table:
     table.add_section()
     table.add_row("total", f"{held} / {total}",
                   f"{sum(outcome.seconds for outcome in outcomes):.2f}", "")
+    thesis_held = sum(outcome.thesis_held for outcome in outcomes)
+    thesis_total = sum(outcome.thesis_total for outcome in outcomes)
+    if thesis_total != total:  # informational checks: bounds on our own measurements
+        table.add_row("against the thesis", f"{thesis_held} / {thesis_total}", "",
+                      f"{total - thesis_total} informational")
     return table
 
 

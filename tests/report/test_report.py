@@ -283,3 +283,22 @@ def test_figure_files_never_clash_across_studies(tmp_path):
                        tmp_path / "report")
     assert sorted(path.name for path in out.glob("*.png")) == ["a-b-c-2.png", "a-b-c.png"]
     assert 'src="a-b-c-2.png"' in (out / "a-b.html").read_text(encoding="utf-8")
+
+
+def test_informational_checks_are_counted_apart_from_the_thesis_checks(tmp_path):
+    # chapter 3 prints no numbers: bounds on our own measurements are marked "informational"
+    # in their source and counted apart (the index page's verdict, the CLI summary)
+    study = StudyResult(
+        "mission", "A mission", "3",
+        checks=[Check("time [s]", "informational (this library's measurement)", 43.4, 43.5, 0.5),
+                Check("jump [m/s]", "informational (this library's measurement)", 0.0, 0.2, 0.1),
+                Check("accomplished", "Section 3.3", "yes", "yes")],
+    )
+    outcome = StudyOutcome.from_result(study)
+    assert [check.informational for check in outcome.checks] == [True, True, False]
+    assert (outcome.held, outcome.total) == (2, 3)
+    assert (outcome.thesis_held, outcome.thesis_total) == (1, 1)
+    out = write_report([outcome], tmp_path / "report", ReportInfo(quick=True))
+    index = (out / "index.html").read_text(encoding="utf-8")
+    assert "2 of 3 checks hold across 1 studies (1 of the 1 against a thesis number or claim; " \
+           "2 informational checks bound our own measurements)" in index

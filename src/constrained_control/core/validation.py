@@ -159,6 +159,7 @@ def as_count(value: Any, name: str, *, minimum: int = 1) -> int:
 
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ArgumentTypeError(name, f"an integer >= {minimum}", value)
-    if not np.isfinite(float(value)) or int(value) != value or int(value) < minimum:
+    number = float(value)
+    if not np.isfinite(number) or not number.is_integer() or number < minimum:
         raise InvalidArgumentError(name, f"an integer >= {minimum}", value)
-    return int(value)
+    return int(number)

@@ -236,6 +236,11 @@ def render_index(outcomes: Sequence[StudyOutcome], info: ReportInfo) -> str:
     failed = [outcome for outcome in outcomes if not outcome.ran]
     good = not failed and held == total
     verdict = f"{held} of {total} checks hold across {len(outcomes) - len(failed)} studies"
+    thesis_total = sum(outcome.thesis_total for outcome in outcomes)
+    if thesis_total != total:
+        thesis_held = sum(outcome.thesis_held for outcome in outcomes)
+        verdict += (f" ({thesis_held} of the {thesis_total} against a thesis number or claim; "
+                    f"{total - thesis_total} informational checks bound our own measurements)")
     if failed:
         verdict += f"; {len(failed)} {'study' if len(failed) == 1 else 'studies'} failed to run"
     parts = [

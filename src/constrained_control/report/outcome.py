@@ -92,6 +92,16 @@ class StudyOutcome:
         return len(self.checks)
 
     @property
+    def thesis_held(self) -> int:
+        """Number of checks against a thesis number or claim (not informational) that hold."""
+        return sum(check.holds for check in self.checks if not check.informational)
+
+    @property
+    def thesis_total(self) -> int:
+        """Number of checks against a thesis number or claim (not informational)."""
+        return sum(not check.informational for check in self.checks)
+
+    @property
     def all_held(self) -> bool:
         """True when the study ran and every one of its checks holds."""
         return self.ran and self.held == self.total

@@ -63,6 +63,12 @@ class Check:
     note: str = ""
 
     @property
+    def informational(self) -> bool:
+        """True for a bound on our own measurement (its ``source`` begins "informational"),
+        where the thesis prints no number (chapter 3)."""
+        return self.source.lower().startswith("informational")
+
+    @property
     def holds(self) -> bool:
         """True when ours agrees with the thesis within the tolerance."""
         if isinstance(self.thesis, str) or isinstance(self.ours, str):
