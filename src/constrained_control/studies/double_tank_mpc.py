@@ -77,7 +77,6 @@ OBSERVER_POLE = -0.2549  # the pole-placement observer poles (DETAILS 1.7)
 PERIOD = 250.0  # the 750 s experiment of Fig 2.27
 AWBT_DESIGN = "Mc"  # the design drawn in Fig 2.27 (DETAILS 1.8c guess)
 FIG_2_28_REFERENCE = [(0.0, 0.5), (250.0, 1.0)]  # reconstruction (the thesis's is lost)
-MPC_WITH_INFO = ("MPC (integral state)",)  # runs whose solver info is kept (limit check)
 
 
 def actuator(rate: bool = True) -> Actuator:
@@ -204,7 +203,7 @@ def _mpc_runs(
     for label in chains:
         plant, limits, scenario = actuator_chain(label, experiment)
         ctrl = build(actuator(rate=False) if label == MAGNITUDE else actuator(rate=True))
-        run = simulate(plant, ctrl, limits, scenario, record_info=name in MPC_WITH_INFO)
+        run = simulate(plant, ctrl, limits, scenario, record_info=False)
         rows[(name, label)] = _metrics(run, twin, common)
         runs[f"{name} {label}"] = run
     return rows, runs, twin
